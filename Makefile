@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup bench clean
+.PHONY: demo test setup bench stress clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -27,6 +27,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# simulate_many under stress, 100 times in new processes (by hand; about 30 min on 2 cores)
+stress: $(STAMP)
+	@for i in $$(seq 1 100); do $(PY) -m pytest -q -p no:cacheprovider tests/test_tof_pipelined_stress.py >/dev/null 2>&1 \
+	  || { echo "stress run $$i failed"; exit 1; }; echo "stress run $$i passed"; done
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_scene.py --tol-mm 0.1

@@ -3,8 +3,8 @@
 Run by hand:  .venv/bin/python benchmarks/bench_tof.py [--frames 300] [--preset vl53l4cd] [--json out.json]
 
 Modes: one frame per call (frozen with ``dr.freeze`` or not), ``simulate_batch`` of ``--batch``
-frames per wavefront, and ``simulate_many`` (wavefronts of ``--batch`` frames, the next one traced
-in a worker thread while this thread does the current one's noise and firmware). Figures are per
+frames per wavefront, and ``simulate_many`` (wavefronts of ``--batch`` frames, the next one running
+on Dr.Jit's thread pool while this thread does the current one's noise and firmware). Figures are per
 frame. "trace-only" is ``ReturnTracer.trace_batch`` alone: the Dr.Jit wavefront (sub-rays,
 BSDF, shadow rays, histogram deposit) and the pulse mapping to bins, without noise or firmware.
 

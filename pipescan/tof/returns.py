@@ -52,6 +52,7 @@ are keyed by the index within the frame, so a frame is the same alone or in a ba
 
 from __future__ import annotations
 
+import gc
 import math
 from functools import lru_cache
 
@@ -180,8 +181,8 @@ class ReturnTracer:
         self._rx_tab = geom["rx_pos"]
         self._rxa_tab = geom["rx_axis"]
         self._gs = {}
-        fn = lambda scene, P, seed, g: self._frame(scene, P, seed, g)
-        self._fn = dr.freeze(fn) if freeze else fn
+        self._freeze = freeze
+        self._fns = {}  # one frozen frame function per wavefront size (see _frame_fn)
         self.g = self._g(1)
 
     def _g(self, n_frames: int) -> dict:
@@ -436,25 +437,76 @@ class ReturnTracer:
             bin as a fraction of the emitted power ``P_t`` (before photon conversion); ``alias``
             is None when no light came from beyond the histogram span.
         """
+        return self.collect(self.launch(poses, seeds_u32))
+
+    def launch(self, poses: np.ndarray, seeds_u32) -> tuple:
+        """Start the wavefront of :meth:`trace_batch` and return at once (:meth:`collect` reads it).
+
+        Dr.Jit's kernel launches are asynchronous (the LLVM thread pool, a CUDA stream), so the
+        caller's thread is free until :meth:`collect`; a pipelined run spends that time on the
+        read-out of the previous wavefront, in the same thread. Call it from the thread that uses
+        every other Dr.Jit object: ``dr.freeze`` traverses (and writes back) every object in
+        Mitsuba's registry, not just this scene, so a Mitsuba object made or freed in another
+        thread during the call corrupts it (see :meth:`ToFSimulator.simulate_many`).
+        """
         mi, dr = self.mi, self.dr
         T = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
         K = len(T)
         P = mi.Float(T[:, :3, :4].astype(np.float32).ravel())
         seed = mi.UInt32(np.asarray(seeds_u32, dtype=np.uint32).reshape(K))
-        out = self._fn(self.scene, P, seed, self._g(K))
-        dr.eval(*out)
+        g = self._g(K)
+        gc_was_on = gc.isenabled()
+        gc.disable()  # no Mitsuba object may be freed inside a frozen call (it walks the registry)
+        try:
+            out = self._frame_fn(K)(self.scene, P, seed, g)
+            dr.eval(*out)  # queued, not waited for
+        finally:
+            if gc_was_on:
+                gc.enable()
+        return K, out
+
+    def _frame_fn(self, K: int):
+        """The frame function for wavefronts of ``K`` frames, frozen once per ``K``.
+
+        ``_frame`` sizes its histogram arrays in Python from the batch width, and ``dr.freeze``
+        does not put that size in a recording's key: one frozen function called with other batch
+        sizes replayed a recording made for another size (a 44-frame call returned 64 frames'
+        arrays). A recording is therefore only ever replayed for the size it was made with.
+        """
+        fn = self._fns.get(K)
+        if fn is None:
+            fn = lambda scene, P, seed, g: self._frame(scene, P, seed, g)  # noqa: E731
+            fn = self._fns[K] = self.dr.freeze(fn) if self._freeze else fn
+        return fn
+
+    def collect(self, launched: tuple) -> dict:
+        """Wait for a :meth:`launch` and return its arrays: :meth:`finish` of :meth:`read`."""
+        return self.finish(self.read(launched))
+
+    def read(self, launched: tuple) -> dict:
+        """Wait for a :meth:`launch` and copy its outputs to numpy (nothing aliases Dr.Jit memory)."""
+        K, out = launched
         nc = self.n_beams
-        res = {
-            "centre_t": out[0].numpy().reshape(K, nc).astype(np.float64),
-            "centre_cos": out[1].numpy().reshape(K, nc).astype(np.float64),
+        raw = {
+            "K": K,
+            "centre_t": np.array(out[0].numpy(), dtype=np.float64).reshape(K, nc),
+            "centre_cos": np.array(out[1].numpy(), dtype=np.float64).reshape(K, nc),
         }
         if not self.exact:
-            rows = np.flatnonzero(out[4].numpy())  # histograms that received any light
-            fa = out[3].numpy() if self.wrap else None
+            raw["rows"] = np.flatnonzero(out[4].numpy())  # histograms that received any light
+            raw["fine"] = np.array(out[2].numpy(), dtype=np.float32)
+            raw["fine_alias"] = np.array(out[3].numpy(), dtype=np.float32) if self.wrap else None
+        return raw
+
+    def finish(self, raw: dict) -> dict:
+        """The histograms of a :meth:`read` wavefront (numpy only; any thread, no Dr.Jit)."""
+        res = {"centre_t": raw["centre_t"], "centre_cos": raw["centre_cos"]}
+        if not self.exact:
+            K, rows, fa = raw["K"], raw["rows"], raw["fine_alias"]
             aliased = fa is not None and fa.any()
             # one BLAS thread: a multi-threaded GEMM this small gains nothing, and its idle
             # workers spin on the cores that the next frame's Dr.Jit kernel needs
             with _blas_controller().limit(limits=1, user_api="blas"):
-                res["hist"] = self._pulse(out[2].numpy(), K, rows)
+                res["hist"] = self._pulse(raw["fine"], K, rows)
                 res["alias"] = self._pulse(fa, K, rows) if aliased else None
         return res

@@ -148,20 +148,29 @@ class ToFSimulator:
         seeds : sequence of K ints or SeedSequences
         """
         T, seeds, mc = self._check(poses, seeds)
-        return self._readout(T, seeds, self.tracer.trace_batch(T, mc))
+        raw = self.tracer.read(self.tracer.launch(T, mc))
+        truth = self._truth_batch(T, raw)
+        return self._readout(T, seeds, self.tracer.finish(raw), truth)
 
     def simulate_many(self, poses, seeds, batch: int = 64):
         """Frames for a whole trajectory, yielded in order; the same frames as :meth:`simulate_batch`.
 
-        The poses go in wavefronts of ``batch`` frames, and the Dr.Jit trace of the next wavefront
-        runs in a worker thread while this thread does the waveform noise and firmware of the
-        current one, so the two overlap on a multi-core CPU. (One thread cannot overlap them: a
-        host read of a Dr.Jit array waits for every queued kernel.)
-        """
-        from concurrent.futures import ThreadPoolExecutor
+        The poses go in wavefronts of ``batch`` frames. Dr.Jit launches kernels asynchronously, so
+        once wavefront ``k`` has been read back (and its truth cast), wavefront ``k + 1`` is
+        launched and runs on Dr.Jit's thread pool while this thread does the histograms, counting
+        noise and firmware of wavefront ``k``: the two overlap on a multi-core CPU.
 
+        Everything runs in the caller's thread, by design. An earlier version traced in a worker
+        thread and crashed about one run in six (heap corruption, mixed-up frames): ``dr.freeze``
+        traverses every object in Mitsuba's registry, not only this scene, on entry and writes
+        their variables back on exit, so a Mitsuba object made or freed by another thread during
+        the call (a truth ray caster, a renderer, the garbage collector) corrupts the call. With
+        one thread nothing else can touch Dr.Jit while a frozen call is in progress. Code that
+        consumes the frames between yields may use Dr.Jit freely; a host read there just waits
+        for the wavefront in flight.
+        """
         require(
-            isinstance(batch, (int, np.integer)) and batch >= 1,
+            isinstance(batch, (int, np.integer)) and not isinstance(batch, bool) and batch >= 1,
             "tof.simulate",
             "batch",
             batch,
@@ -169,15 +178,19 @@ class ToFSimulator:
         )
         T, (sss, words), mc = self._check(poses, seeds)
         b = int(batch)
-        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="tof-trace") as pool:
-            pending = None
-            for a in range(0, len(T), b):
-                job = pool.submit(self.tracer.trace_batch, T[a : a + b], mc[a : a + b])
-                if pending is not None:
-                    yield from self._readout(*pending[:2], pending[2].result())
-                pending = (T[a : a + b], (sss[a : a + b], words[a : a + b]), job)
-            if pending is not None:
-                yield from self._readout(*pending[:2], pending[2].result())
+        starts = list(range(0, len(T), b))
+        tracer = self.tracer
+        launched = tracer.launch(T[:b], mc[:b]) if starts else None
+        for i, a in enumerate(starts):
+            sl = slice(a, a + b)
+            raw = tracer.read(launched)
+            truth = self._truth_batch(T[sl], raw)  # may itself use Dr.Jit: before the next launch
+            if i + 1 < len(starts):
+                nxt = slice(starts[i + 1], starts[i + 1] + b)
+                launched = tracer.launch(T[nxt], mc[nxt])
+            yield from self._readout(
+                T[sl], (sss[sl], words[sl]), tracer.finish(raw), truth
+            )
 
     def _noise_rng(self, w) -> np.random.Generator:
         """The frame's counting-noise generator: PCG64 at the state drawn by :meth:`_check`."""
@@ -190,8 +203,8 @@ class ToFSimulator:
         }
         return self._noise_gen
 
-    def _readout(self, T, seeds, traced) -> list[RangeFrame]:
-        """Noise, firmware and the range tables of traced frames."""
+    def _readout(self, T, seeds, traced, truth) -> list[RangeFrame]:
+        """Noise, firmware and the range tables of traced frames (numpy only)."""
         sss, words = seeds
         p = self.preset
         n = self.ring.n
@@ -235,7 +248,6 @@ class ToFSimulator:
                 self.path_factor,
                 ambient_est=amb_est.ravel(),
             )
-        truth = self._truth_batch(T, traced)
         ring_meta = self.ring.as_dict()
         frames = []
         for k in range(K):
