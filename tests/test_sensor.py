@@ -374,3 +374,50 @@ def test_bad_simulate_inputs_name_the_field(field, kwargs):
     with pytest.raises(ConfigError) as err:
         simulate(**args)
     assert err.value.field == field
+
+
+# --- analog gain: a hand EMVA 1288 chain and the photon-transfer slope -----------------------
+
+def test_webcam_dn_follows_the_hand_emva_chain_with_analog_gain_4():
+    # The preset's figures written out by hand (pipescan/presets/camera/webcam_lowlight.yaml):
+    # 2.9 um pixels, 33 ms, K = 0.025 DN/e- at analog gain 4, black 8 DN, tau 0.85, R QE 0.45.
+    cfg = load_sensor_preset("webcam_lowlight", bayer=None, qe=[0.45], shot_noise=False,
+                             read_noise_e=0.0, read_noise_floor_e=0.0, dark_current_e_per_s=0.0,
+                             prnu_frac=0.0, dsnu_e=0.0, quantize=False)
+    assert cfg.analog_gain == 4.0
+    L = np.array([[0.0, 2e-3, 5e-3, 1e-2]])  # W m^-2 sr^-1 at 650 nm
+    E = 0.85 * np.pi * L / (4 * 2.0**2)  # W m^-2 on the sensor, f/2
+    photons = E * (2.9e-6) ** 2 * 0.033 / (6.62607015e-34 * 299792458.0 / 650e-9)
+    electrons = 0.45 * photons  # about 682 e- at 1e-2
+    dn = 0.025 * 4.0 * electrons + 8.0  # K x analog gain x e- + black level
+    assert abs(dn[0, 3] - 76.2) < 0.1
+    out = simulate(L, cfg, 2.0, 650e-9, None)
+    np.testing.assert_allclose(out["electrons"], electrons, rtol=1e-12)
+    np.testing.assert_allclose(out["dn"], dn, rtol=1e-12)
+    q = simulate(L, dataclasses.replace(cfg, quantize=True), 2.0, 650e-9, None)["dn"]
+    assert q.dtype == np.uint8 and q.tolist() == [[8, 22, 42, 76]]  # round(dn): 8, 21.6, 42.1, 76.2
+    # at analog gain 1 the same light gives a quarter of the signal above black
+    one = simulate(L, dataclasses.replace(cfg, analog_gain=1.0), 2.0, 650e-9, None)["dn"]
+    np.testing.assert_allclose(one - 8.0, (dn - 8.0) / 4.0, rtol=1e-12)
+
+
+@pytest.mark.parametrize("analog_gain, slope", [(4.0, 0.1), (1.0, 0.025)])
+def test_photon_transfer_slope_is_the_total_gain(analog_gain, slope):
+    # EMVA 1288 photon transfer: var(DN) = (K g)^2 mu_e, mean(DN) - black = K g mu_e, so the
+    # slope of the temporal variance against the mean signal is K g (here 0.025 x g DN/e-).
+    cfg = load_sensor_preset("webcam_lowlight", bayer=None, qe=[0.45], quantize=False,
+                             bit_depth=16, analog_gain=analog_gain)
+    shape = SHAPE
+
+    def pair(e, seed):
+        rad = radiance_for_electrons(cfg, e, shape)
+        a = frame(rad, cfg, seed)["dn"]
+        b = frame(rad, cfg, seed + 1)["dn"]
+        return 0.5 * (a.mean() + b.mean()), 0.5 * np.var(a - b)  # PRNU/DSNU cancel in a - b
+
+    mu0, var0 = pair(0.0, 0)
+    pts = [pair(e, 2 + 2 * i) for i, e in enumerate((500, 1500, 3000, 5000))]
+    k = np.polyfit([m - mu0 for m, _ in pts], [v - var0 for _, v in pts], 1)[0]
+    # 4 %: about 3 sigma of the slope from 4 points of 128 x 128 pixel variances (measured
+    # 0.985 to 1.005 x slope over seeds); dropping the analog gain is 75 % off at g = 4.
+    assert abs(k - slope) < 0.04 * slope, k
