@@ -51,7 +51,7 @@ def _predicted_flux_per_sr(laser: LaserConfig, tilt_deg: float, n: int = 400) ->
     to_cam = cam - x
     rc = np.linalg.norm(to_cam, axis=1)
     cos_c = (to_cam @ nrm) / rc
-    dP = laser.powers_W(1)[0] / len(d)
+    dP = 1e-3 * laser.power_mW / len(d)  # the optical power in W, by hand (not laser.powers_W)
     return RHO / np.pi * np.sum(dP * cos_c / rc**2)
 
 
@@ -64,17 +64,21 @@ def test_dot_flux_matches_inverse_square_cosine(tilt_deg):
     assert img[0].max() == 0 and img[-1].max() == 0  # the whole dot is inside the image
     measured = np.sum(img * pixel_solid_angle(r.K, cam.width, cam.height))
     predicted = _predicted_flux_per_sr(laser, tilt_deg)
-    assert abs(measured / predicted - 1) < 0.02, (measured, predicted)
+    # measured <= 1.6e-4 off (spp 8 and 64, seeds 2 and 3, 0 and 40 deg); a 0.2 % error in the
+    # laser's intensity or power fails
+    assert abs(measured / predicted - 1) < 1e-3, (measured, predicted)
 
-    # the radiance at the dot centre: L = rho E / pi with E = I cos(theta) / r^2
-    I = laser.intensities_W_sr(1)[0]
+    # the radiance at the dot centre: L = rho E / pi with E = I cos(theta) / r^2, and
+    # I = P / Omega written out: a uniform cone of half-angle 50 mrad, Omega = 2 pi (1 - cos 0.05)
+    I = 1e-3 / (2 * np.pi * (1 - np.cos(0.05)))
+    assert abs(I - 0.1274) < 1e-4  # W/sr
     a = np.deg2rad(tilt_deg)
     r_hit = WALL_X  # the plane passes through (WALL_X, 0, 0), where the axis meets it
     L_pred = RHO * I * np.cos(a) / r_hit**2 / np.pi
     uv = r.project(r.beam_hits()["points"])[0]
     # a 3x3 patch centred exactly on the projected hit (bilinear): E varies ~3 %/px across a tilted dot
     L_meas = cv2.getRectSubPix(img.astype(np.float32), (3, 3), (float(uv[0]), float(uv[1]))).mean()
-    assert abs(L_meas / L_pred - 1) < 0.02, (L_meas, L_pred)
+    assert abs(L_meas / L_pred - 1) < 0.01, (L_meas, L_pred)  # measured <= 0.51 % (spp 64)
 
 
 def test_ptracer_and_path_agree():
