@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup bench stress clean
+.PHONY: demo test setup bench accuracy stress clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -33,11 +33,19 @@ stress: $(STAMP)
 	@for i in $$(seq 1 100); do $(PY) -m pytest -q -p no:cacheprovider tests/test_tof_pipelined_stress.py >/dev/null 2>&1 \
 	  || { echo "stress run $$i failed"; exit 1; }; echo "stress run $$i passed"; done
 
+# every table in docs/ names the script (and flags) that made it; these are they (by hand, ~20 min)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_scene.py --tol-mm 0.1
-	$(PY) benchmarks/bench_camera.py --quick
-	$(PY) benchmarks/bench_tof.py
+	$(PY) benchmarks/bench_camera.py
+	$(PY) benchmarks/bench_raycast.py
+	$(PY) benchmarks/bench_tof.py --frames 512 --batch 64
+	$(PY) benchmarks/bench_tof_breakdown.py --frames 512 --batch 64
 	$(PY) benchmarks/bench_detect.py
+
+# accuracy figures in docs/ that come from renders and simulations, not timings (by hand, ~10 min)
+accuracy: $(STAMP)
+	$(PY) benchmarks/accuracy_tof_crosstalk.py --frames 64 --bounces 2
+	$(PY) benchmarks/accuracy_ring_geometries.py --spp 2
 
 clean:
 	rm -rf out .pytest_cache
