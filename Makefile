@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup bench accuracy stress clean
+.PHONY: demo test setup bench accuracy stress clean mutation
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -32,6 +32,15 @@ test: $(STAMP)
 stress: $(STAMP)
 	@for i in $$(seq 1 100); do $(PY) -m pytest -q -p no:cacheprovider tests/test_tof_pipelined_stress.py >/dev/null 2>&1 \
 	  || { echo "stress run $$i failed"; exit 1; }; echo "stress run $$i passed"; done
+
+# mutation testing of the physics core with cosmic-ray (by hand, not in CI; see docs/testing.md).
+# Mutates a private git worktree of HEAD, one mutant at a time at nice 10; writes out/mutation/report.md.
+#   make mutation MUTATION_ARGS="--modules firmware,beam --max-mutants 0"
+MUTATION_ARGS ?= --max-mutants 60
+mutation: $(STAMP)
+	$(PY) -m pip install --quiet -e ".[mutation]"
+	$(PY) tools/mutation.py run $(MUTATION_ARGS)
+	$(PY) tools/mutation.py report
 
 # every table in docs/ names the script (and flags) that made it; these are they (by hand, ~20 min)
 bench: $(STAMP)
