@@ -54,3 +54,61 @@ def test_switch_between_features_and_open_end():
     seq = ["t_junction"] * 4 + ["bend_left"] * 4
     ev = FeatureTracker().track([_det(l) for l in seq], np.arange(8.0))
     assert [e.label for e in ev] == ["t_junction", "bend_left"]
+
+
+def _run_at(spacing, glitch=False):
+    """A run past a right tee (seen over s in [1.00, 1.12) m) and a right bend (seen over
+    [2.00, 2.06) m, one frame at 0.06 m spacing), labelled perfectly, optionally with a one-frame
+    false 'crack' at 0.5 m."""
+    s = np.round(np.arange(0.0, 3.0, spacing), 9)
+    labels = []
+    for x in s:
+        if 1.0 <= x < 1.12 - 1e-9:
+            labels.append("t_junction")
+        elif 2.0 <= x < 2.06 - 1e-9:
+            labels.append("bend_right")
+        else:
+            labels.append("straight")
+    if glitch:
+        labels[int(np.argmin(np.abs(s - 0.5)))] = "crack"
+    return s, [_det(l, sides=("right",) if l == "t_junction" else ()) for l in labels]
+
+
+import pytest  # noqa: E402
+
+
+@pytest.mark.parametrize("spacing", [0.01, 0.05, 0.06, 0.1])
+def test_events_at_any_frame_spacing(spacing):
+    """Persistence is a path length, so the same features give the same events at 0.01-0.1 m
+    spacing (the frame-count tracker gave no event at 0.06 m: bend seen in 1 frame, tee in 2)."""
+    s, dets = _run_at(spacing)
+    ev = FeatureTracker().track(dets, s)
+    assert [e.label for e in ev] == ["t_junction", "bend_right"]
+    tee, bend = ev
+    assert 1.0 - 1e-9 <= tee.start_s_m < 1.12 and tee.end_s_m < 1.12
+    assert 2.0 - 1e-9 <= bend.start_s_m < 2.06
+
+
+def test_one_frame_glitch_at_fine_spacing_is_no_event():
+    s, dets = _run_at(0.01, glitch=True)
+    assert [e.label for e in FeatureTracker().track(dets, s)] == ["t_junction", "bend_right"]
+
+
+def test_off_length_closes_after_that_much_path():
+    """An event closes after off_m (0.03 m) of straight path: 3 frames at 0.01 m, 1 at 0.05 m."""
+    for spacing, n_off in ((0.01, 3), (0.05, 1)):
+        seq = ["straight"] * 4 + ["obstacle"] * 6 + ["straight"] * (n_off - 1)
+        s = np.arange(len(seq)) * spacing
+        tr = FeatureTracker()
+        for d, x in zip([_det(l) for l in seq], s):
+            assert tr.update(d, x) == []  # still open after n_off - 1 straight frames
+        closed = tr.update(_det("straight"), s[-1] + spacing)
+        assert [e.label for e in closed] == ["obstacle"]
+
+
+def test_bad_tracker_config_names_the_field():
+    from pipescan.errors import ConfigError
+
+    for bad in ({"on_m": 0}, {"off_m": -1.0}, {"window_m": "5"}, {"on_m": 0.2, "window_m": 0.1}, {"min_confidence": 2}):
+        with pytest.raises(ConfigError, match=next(iter(bad)) if "window_m" not in bad or len(bad) == 1 else "on_m"):
+            FeatureTracker(**bad)

@@ -1,13 +1,17 @@
 """Temporal filtering: per-frame labels -> feature events along the path, and a 2D feature map.
 
-Hysteresis (``presets/detect/tracker.yaml``):
+Hysteresis in path distance, not frames (``presets/detect/tracker.yaml``), so that it is right at
+any frame spacing: each frame stands for the path travelled since the previous one (its spacing
+``s_k - s_(k-1)``; the first frame of a run stands for nothing).
 
-- a feature label opens an event when it appears in at least ``on_frames`` of the last ``window``
-  frames (with confidence >= ``min_confidence``; lower-confidence frames count as ``unknown``);
+- a feature label opens an event when the frames that show it in the last ``window_m`` of path
+  stand for at least ``on_m`` of path (with confidence >= ``min_confidence``; lower-confidence
+  frames count as ``unknown``). At 0.01 m spacing the defaults (window 0.05 m, on 0.03 m) need 3 of
+  the last 5 frames; at 0.05 m or more one frame is enough, since it stands for 5 cm of evidence;
 - ``unknown`` frames are neutral: they neither confirm nor end an event (the study's "decision
   making required" is not evidence of a straight pipe);
-- an open event closes after ``off_frames`` consecutive frames of ``straight`` or of another
-  feature label; another label that reaches ``on_frames`` in the window closes it and opens its own.
+- an open event closes after ``off_m`` of path of consecutive ``straight`` or other-feature frames;
+  another label that reaches ``on_m`` in the window closes it and opens its own.
 
 Each event records the path distance ``s_m`` of its first and last supporting frames and the
 feature's own position: the median over supporting frames of ``s_m + distance_m`` (the detector's
@@ -30,10 +34,27 @@ QUIET = ("straight", "unknown")
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    window: int
-    on_frames: int
-    off_frames: int
+    """Hysteresis lengths along the path, metres (see the module docstring)."""
+
+    window_m: float
+    on_m: float
+    off_m: float
     min_confidence: float
+
+    def __post_init__(self):
+        from ..errors import require
+
+        for name in ("window_m", "on_m", "off_m"):
+            v = getattr(self, name)
+            require(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 < v < float("inf"), "tracker", name, v,
+                    "a path length > 0 m")
+        require(self.on_m <= self.window_m, "tracker", "on_m", self.on_m, f"<= window_m ({self.window_m} m)")
+        c = self.min_confidence
+        require(isinstance(c, (int, float)) and not isinstance(c, bool) and 0 <= c <= 1, "tracker", "min_confidence", c,
+                "a number in [0, 1]")
+
+
+_EPS = 1e-9  # metres: path lengths equal to within round-off count as equal
 
 
 @dataclass
@@ -55,7 +76,7 @@ class FeatureEvent:
 class _Open:
     label: str
     frames: list = field(default_factory=list)  # (s, det, pose)
-    off: int = 0
+    off_m: float = 0.0
 
 
 class FeatureTracker:
@@ -63,7 +84,8 @@ class FeatureTracker:
 
     def __init__(self, **params):
         self.config = build_config(TrackerConfig, "tracker", params)
-        self._win = deque(maxlen=self.config.window)
+        self._win = deque()
+        self._last_s: float | None = None
         self._open: _Open | None = None
         self.events: list[FeatureEvent] = []
 
@@ -74,24 +96,32 @@ class FeatureTracker:
         """Feed one frame's :class:`Detection` at path distance ``s_m``; returns events closed now."""
         cfg = self.config
         lab = self._label(det)
-        self._win.append((lab, float(s_m), det, pose))
+        s_m = float(s_m)
+        step = 0.0 if self._last_s is None else max(s_m - self._last_s, 0.0)
+        self._last_s = s_m
+        self._win.append((lab, s_m, det, pose, step))
+        while self._win and s_m - self._win[0][1] >= cfg.window_m - _EPS:
+            self._win.popleft()  # keep the frames within window_m of path behind this one
         closed = []
-        counts = Counter(l for l, *_ in self._win if l not in QUIET)
-        best = max(counts.items(), key=lambda kv: kv[1]) if counts else None
+        support = Counter()
+        for l, _s, _d, _p, w in self._win:
+            if l not in QUIET:
+                support[l] += w
+        best = max(support.items(), key=lambda kv: kv[1]) if support else None
         o = self._open
         if o is not None:
             if lab == o.label:
-                o.frames.append((float(s_m), det, pose))
-                o.off = 0
+                o.frames.append((s_m, det, pose))
+                o.off_m = 0.0
             elif lab != "unknown":
-                o.off += 1
-            switch = best is not None and best[0] != o.label and best[1] >= cfg.on_frames
-            if o.off >= cfg.off_frames or switch:
+                o.off_m += step
+            switch = best is not None and best[0] != o.label and best[1] >= cfg.on_m - _EPS
+            if o.off_m >= cfg.off_m - _EPS or switch:
                 closed.append(self._close())
                 o = None
-        if o is None and best is not None and best[1] >= cfg.on_frames:
+        if o is None and best is not None and best[1] >= cfg.on_m - _EPS:
             L = best[0]
-            self._open = _Open(L, [(s, d, p) for l, s, d, p in self._win if l == L])
+            self._open = _Open(L, [(s, d, p) for l, s, d, p, _w in self._win if l == L])
             self._win.clear()
         self.events.extend(closed)
         return closed
