@@ -1,6 +1,8 @@
 """Atomic file writing: write to a temporary file beside the target, then rename.
 
-A killed run leaves either the old file or the new one, never half of one.
+A killed run leaves either the old file or the new one, never half of one (and, at worst, a hidden
+temporary ``.<name>.XXXX<suffix>`` beside it, which ``--resume`` removes: :func:`remove_temp_files`).
+Files get the usual permissions, ``0o666`` less the umask (``mkstemp`` alone would make them 0600).
 """
 
 from __future__ import annotations
@@ -14,13 +16,47 @@ from pathlib import Path
 import numpy as np
 
 
+_UMASK = None
+
+
+def file_mode() -> int:
+    """``0o666`` less the process umask (read once)."""
+    global _UMASK
+    if _UMASK is None:
+        _UMASK = os.umask(0o022)
+        os.umask(_UMASK)
+    return 0o666 & ~_UMASK
+
+
+def is_temp_file(p: Path) -> bool:
+    """Whether ``p`` looks like a temporary file of :func:`atomic_path` (``.<name>.<random>...``)."""
+    n = p.name
+    return n.startswith(".") and n.count(".") >= 2 and n != ".pipescan.lock"
+
+
+def remove_temp_files(folder) -> list[Path]:
+    """Remove the temporary files a killed writer left in ``folder``; return them."""
+    folder = Path(folder)
+    gone = []
+    if folder.is_dir():
+        for p in folder.iterdir():
+            if p.is_file() and is_temp_file(p):
+                with contextlib.suppress(FileNotFoundError):
+                    p.unlink()
+                gone.append(p)
+    return gone
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path in the target's folder; rename it onto ``path`` on success."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix)
-    os.close(fd)
+    try:
+        os.fchmod(fd, file_mode())
+    finally:
+        os.close(fd)
     try:
         yield Path(tmp)
         os.replace(tmp, path)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import math
 import platform
 import shutil
 import sys
@@ -41,19 +42,105 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import apply_overrides, check_keys, load_config
+from .config import apply_overrides, check_fields, check_keys, load_config, read_yaml
 from .errors import ConfigError
 
 SECTIONS = {"network", "chord_tol_mm", "seed", "backend", "trajectory", "ring_head", "camera", "laser", "led", "render",
-            "sensor", "tof", "description"}
+            "sensor", "tof", "description", "limits"}
+MAPPING_SECTIONS = ("backend", "trajectory", "ring_head", "camera", "laser", "led", "render", "sensor", "tof", "limits")
+# Resource caps: refused above these unless the config's ``limits:`` section (or the environment
+# variable PIPESCAN_LIMIT_<NAME>, e.g. PIPESCAN_LIMIT_MAX_PIXELS) raises them.
+LIMITS = {
+    "max_pixels": 4096 * 4096,      # camera width x height
+    "min_chord_tol_mm": 0.001,      # finest tessellation tolerance
+    "max_tof_bins": 65536,          # ToF histogram bins per beam
+    "max_sub_rays": 4096,           # ToF sub-rays per beam
+    "max_beams": 4096,              # emitters on the ring head
+    "max_segments": 500,            # segments in a network spec
+    "max_frames": 100_000,          # frames in one run
+    "max_spp": 4096,                # camera samples per pixel
+}
+BYTES_PER_PIXEL = 64  # a rough peak: radiance, film, PSF and sensor buffers in float32/float64
 log = logging.getLogger("pipescan.render")
 
 
 def _dataclass(cls, d: dict | None, where: str):
     d = dict(d or {})
-    names = {f.name for f in dataclasses.fields(cls)}
-    check_keys(where, d, names)
+    check_fields(cls, d, where)
     return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+
+
+def resolve_limits(cfg: dict) -> dict:
+    """The resource caps: :data:`LIMITS`, then ``PIPESCAN_LIMIT_<NAME>``, then the config's ``limits``."""
+    import os
+
+    lim = dict(LIMITS)
+    given = cfg.get("limits") or {}
+    check_keys("limits", given, LIMITS)
+    for k in LIMITS:
+        src, v = ("limits", given[k]) if k in given else ("environment", os.environ.get(f"PIPESCAN_LIMIT_{k.upper()}"))
+        if v is None:
+            continue
+        if src == "environment":
+            try:
+                v = float(v) if k == "min_chord_tol_mm" else int(v)
+            except ValueError:
+                raise ConfigError("environment", f"PIPESCAN_LIMIT_{k.upper()}", v, "a number") from None
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+        if k != "min_chord_tol_mm":
+            ok = ok and isinstance(v, int)
+        if not ok:
+            raise ConfigError(src, k, v, "a positive integer" if k != "min_chord_tol_mm" else "a positive number of mm")
+        lim[k] = v
+    return lim
+
+
+def _cap(where, field, value, limit_name, lim, extra=""):
+    if value > lim[limit_name]:
+        raise ConfigError(where, field, value, f"<= {lim[limit_name]} (limits.{limit_name}; raise it in the config's "
+                          f"'limits' section or with PIPESCAN_LIMIT_{limit_name.upper()}){extra}")
+
+
+def _yaml_file(where, field, value) -> Path | None:
+    """A preset or spec given as a file path: only .yaml/.yml files are read, so that an error can
+    never show another file's contents. None when ``value`` is a name, not a path."""
+    s = str(value)
+    p = Path(s)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    if p.exists() or "/" in s:
+        raise ConfigError(where, field, s, "a name or the path of a .yaml/.yml file (other files are never read)")
+    return None
+
+
+def _network(cfg: dict, tol_m, lim):
+    """Load the network spec safely: a name in the scene search path or a .yaml path."""
+    from .paths import find_scene
+    from .scene.network import Network
+    from .scene.spec import parse_spec
+
+    name = cfg["network"]
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError("config", "network", name, "a network name from scenes/ or the path of a spec .yaml file")
+    path = _yaml_file("config", "network", name)
+    if path is None:
+        path = find_scene(name)
+        if path is None:
+            from .paths import scene_names
+
+            raise ConfigError("config", "path", name, f"a network name ({', '.join(scene_names())}) or a spec .yaml path")
+    data = read_yaml(path, "network spec")
+    if not isinstance(data, dict):
+        raise ConfigError(f"network spec file {path}", "document", type(data).__name__, "a mapping at the top level")
+    segs = data.get("segments")
+    if isinstance(segs, list):
+        _cap(f"network spec file {path}", "segments", len(segs), "max_segments", lim)
+    spec = parse_spec(data, source=str(path))
+    if tol_m is None:
+        _cap_tol = spec.chord_tol_m * 1000
+        if _cap_tol < lim["min_chord_tol_mm"]:
+            raise ConfigError(f"network spec file {path}", "chord_tol_mm", _cap_tol, f">= {lim['min_chord_tol_mm']} mm (limits.min_chord_tol_mm)")
+    return Network(spec, tol_m)
 
 
 @dataclasses.dataclass
@@ -104,22 +191,34 @@ def prepare(cfg: dict) -> RunSetup:
     leaves output behind.
     """
     from .ringhead import RingHead
-    from .scene.network import load_network
     from .trajectory import TrajectoryConfig, frames
 
     check_keys("config", cfg, SECTIONS)
     if "network" not in cfg:
         raise ConfigError("config", "network", None, "a network name from scenes/ or a spec path")
+    for k in MAPPING_SECTIONS:
+        if cfg.get(k) is not None and not isinstance(cfg[k], dict):
+            raise ConfigError("config", k, cfg[k], f"a mapping of {k} settings (or omit it)")
+    if not isinstance(cfg.get("description", ""), str):
+        raise ConfigError("config", "description", cfg["description"], "a string")
+    lim = resolve_limits(cfg)
     seed = _int("config", "seed", cfg.get("seed", 0), 0)
     variant, mode = _backend(cfg)
     tol = cfg.get("chord_tol_mm")
-    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol <= 10):
+    if tol is not None and (isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol)
+                            or not 0 < tol <= 10):
         raise ConfigError("config", "chord_tol_mm", tol, "a tessellation tolerance 0 < tol <= 10 mm")
-    net = load_network(cfg["network"], None if tol is None else float(tol) / 1000)
+    if tol is not None and tol < lim["min_chord_tol_mm"]:
+        raise ConfigError("config", "chord_tol_mm", tol, f">= {lim['min_chord_tol_mm']} mm (limits.min_chord_tol_mm; a finer "
+                          "tessellation needs more memory than it is worth: raise the limit in the 'limits' section)")
+    net = _network(cfg, None if tol is None else float(tol) / 1000, lim)
+    check_fields(TrajectoryConfig, cfg.get("trajectory") or {}, "trajectory")
     traj = TrajectoryConfig.from_dict(cfg.get("trajectory") or {})
     if traj.start_m >= net.length:
         raise ConfigError("trajectory", "start_m", traj.start_m, f"< the path length {net.length:.3f} m of {net.name}")
+    check_fields(RingHead, cfg.get("ring_head") or {}, "ring_head")
     ring = RingHead.from_dict(cfg.get("ring_head") or {})
+    _cap("ring_head", "count", ring.count, "max_beams", lim)
     setup = RunSetup(cfg, net, traj, ring, seed)
     camera_parts = ("laser", "led", "render", "sensor")
     if cfg.get("camera") is None:
@@ -137,14 +236,30 @@ def prepare(cfg: dict) -> RunSetup:
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         _int("render", "spp", r["spp"], 1)
+        _cap("render", "spp", r["spp"], "max_spp", lim)
         if isinstance(r["max_depth"], bool) or not isinstance(r["max_depth"], int) or not (r["max_depth"] == -1 or r["max_depth"] >= 2):
             raise ConfigError("render", "max_depth", r["max_depth"], "-1 (unbounded) or an integer >= 2")
         setup.render = r
+        from .camera.sensor import SensorConfig
+
         s = dict(cfg.get("sensor") or {})
         preset = s.pop("preset", "imx477")
+        if not isinstance(preset, str) or not preset:
+            raise ConfigError("sensor", "preset", preset, "a sensor preset name or the path of a .yaml file")
+        if (p := _yaml_file("sensor", "preset", preset)) is not None:
+            read_yaml(p, "sensor preset")  # refuses binary, malformed or oversized files, naming only the path
         if "exposure_s" in s:
             raise ConfigError("sensor", "exposure_s", s["exposure_s"], "not set here: the exposure is camera.exposure_s")
+        check_fields(SensorConfig, s, "sensor", finite=False)
+        check_fields(O.CameraConfig, cfg["camera"], "camera")
         cam = dict(cfg["camera"])
+        w_px, h_px = cam.get("width", O.CameraConfig.width), cam.get("height", O.CameraConfig.height)
+        if w_px * h_px > lim["max_pixels"]:
+            gb = w_px * h_px * BYTES_PER_PIXEL / 1e9
+            raise ConfigError("camera", "width x height", f"{w_px} x {h_px}",
+                              f"at most {lim['max_pixels']} pixels (limits.max_pixels; this image would need roughly "
+                              f"{gb:.1f} GB of memory: raise the limit in the config's 'limits' section or with "
+                              "PIPESCAN_LIMIT_MAX_PIXELS)")
         sensor = load_sensor_preset(preset, exposure_s=float(cam.get("exposure_s", O.CameraConfig.exposure_s)), **s)
         # One pixel for optics and sensor: the image's pixel is the sensor preset's pixel, so the
         # sensor's width follows from its pitch unless the config gives one that agrees.
@@ -167,12 +282,39 @@ def prepare(cfg: dict) -> RunSetup:
 
         if mode == "spectral":
             raise ConfigError("backend", "mode", mode, "'rgb' or 'mono' with a ToF ring (its BSDF evaluation is RGB/mono)")
+        from .tof.presets import ToFPreset
+
         t = dict(cfg["tof"])
-        setup.tof = load_preset(t.pop("preset", "vl53l4cd"), **t)
+        tp = t.pop("preset", "vl53l4cd")
+        if not isinstance(tp, str) or not tp:
+            raise ConfigError("tof", "preset", tp, "a ToF preset name or the path of a .yaml file")
+        if (p := _yaml_file("tof", "preset", tp)) is not None:
+            read_yaml(p, "tof preset")  # refuses binary, malformed or oversized files, naming only the path
+        check_fields(ToFPreset, t, "tof", finite=False)
+        try:
+            setup.tof = load_preset(tp, **t)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            where = f"tof preset file {p}" if p is not None else "tof"
+            raise ConfigError(where, "preset", tp, f"a valid ToF preset ({type(exc).__name__} while reading it)") from None
+        beam, wf = getattr(setup.tof, "beam", None), getattr(setup.tof, "waveform", None)
+        if beam is not None:
+            _cap("tof", "beam.sub_rays", beam.sub_rays, "max_sub_rays", lim)
+        if wf is not None and not setup.tof.exact:
+            mb = ring.count * wf.n_bins * 8 * 4 / 1e6
+            _cap("tof", "waveform.n_bins", wf.n_bins, "max_tof_bins", lim,
+                 f"; the histograms of {ring.count} beams would need roughly {mb:.0f} MB")
     if setup.camera is None and setup.tof is None:
         raise ConfigError("config", "camera/tof", None, "at least one sensory system: a 'camera' or a 'tof' section")
     if not any(True for _ in frames(net, traj)):
         raise ConfigError("trajectory", "start_m", traj.start_m, "a trajectory with at least one frame")
+    import itertools
+
+    n_frames = sum(1 for _ in itertools.islice(frames(net, traj), lim["max_frames"] + 1))
+    if n_frames > lim["max_frames"]:
+        raise ConfigError("trajectory", "frames", f"more than {lim['max_frames']}",
+                          f"<= {lim['max_frames']} frames (limits.max_frames; set trajectory.max_frames or raise the limit)")
     setup.backend = (variant, mode)
     return setup
 
@@ -220,6 +362,113 @@ def run_info(setup: RunSetup) -> dict:
     }
 
 
+def resolved_config(setup: RunSetup) -> dict:
+    """What the config resolved to: every part with its defaults, the presets' values, the network."""
+    def d(x):
+        return None if x is None else dataclasses.asdict(x)
+
+    return {
+        "network": setup.network.summary() | {"chord_tol_m": setup.network.chord_tol_m, "source": setup.network.spec.source},
+        "trajectory": d(setup.trajectory), "ring_head": d(setup.ring), "camera": d(setup.camera),
+        "laser": d(setup.laser), "led": d(setup.led), "render": setup.render, "sensor": d(setup.sensor),
+        "tof": None if setup.tof is None else setup.tof.as_dict(),
+        "backend": {"variant": setup.backend[0], "mode": setup.backend[1]},
+        "seed": setup.seed,
+    }
+
+
+def config_hash(setup: RunSetup) -> str:
+    """sha256 of the canonical JSON of the config as given and as resolved: equal hashes, equal runs."""
+    from .manifest import sha256
+
+    return sha256({"config": setup.cfg, "resolved": resolved_config(setup)})
+
+
+def manifest_for(setup: RunSetup, n_frames: int, frame_list) -> dict:
+    """A new manifest (status ``running``) for a run of ``n_frames`` frames."""
+    from . import manifest as M
+
+    info = run_info(setup)
+    return {"format": M.FORMAT, "schema_version": M.SCHEMA_VERSION, "status": "running",
+            "created": M.now(), "expected_frames": n_frames, "frames_done": 0,
+            "frames": [[k, s] for k, s, *_ in frame_list],
+            "config_sha256": config_hash(setup), "resolved": resolved_config(setup), **info}
+
+
+def frame_complete(setup: RunSetup, fdir: Path, k: int, chash: str) -> bool:
+    """Whether frame ``k`` is whole: its JSON (written last) names this config, and its files exist."""
+    import json
+
+    try:
+        meta = json.loads((fdir / f"frame_{k:05d}.json").read_text())
+    except (OSError, ValueError):
+        return False
+    if not isinstance(meta, dict) or meta.get("config_sha256") != chash or meta.get("frame") != k:
+        return False
+    need = ([f"cam_{k:05d}.exr", f"cam_{k:05d}.png"] if setup.camera is not None else []) + (
+        [f"tof_{k:05d}.npz"] if setup.tof is not None else [])
+    return all((fdir / n).is_file() for n in need)
+
+
+def clear_dataset(out: Path) -> None:
+    """Delete everything in a dataset folder but its lock file (see :func:`check_out` for when)."""
+    from .manifest import LOCK
+
+    for p in out.iterdir():
+        if p.name == LOCK:
+            continue
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
+
+def check_out(out_arg: str, config_path, overwrite: bool, resume: bool) -> Path:
+    """Check ``--out`` before anything is written; return it resolved.
+
+    A new or empty folder is always fine. A folder with files needs ``--resume`` (and a manifest)
+    or ``--overwrite``, and ``--overwrite`` deletes only a pipescan dataset (its manifest), never the
+    current folder, the config's folder, the home folder or a folder above any of them.
+    """
+    import os
+
+    from .manifest import LOCK, is_dataset, read_manifest
+
+    if not isinstance(out_arg, str) or not out_arg.strip():
+        raise ConfigError("command line", "--out", out_arg, "a folder path (an empty path is refused)")
+    o = Path(out_arg).expanduser().resolve()
+    if o.exists() and not o.is_dir():
+        raise ConfigError("command line", "--out", out_arg, "a folder (this path is a file)")
+    probe = o
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError("command line", "--out", out_arg, f"a folder you may write ({probe} is not writable)")
+    entries = [p for p in o.iterdir() if p.name != LOCK] if o.is_dir() else []
+    if not entries:
+        return o
+    if resume:
+        if read_manifest(o) is None:
+            raise ConfigError("command line", "--out", out_arg, "with --resume, a folder holding a pipescan dataset "
+                              "(manifest.json)")
+        return o
+    if not overwrite:
+        raise ConfigError("command line", "--out", out_arg, "a new or empty folder (or pass --overwrite to replace a "
+                          "pipescan dataset, or --resume to continue one), so that frames of an earlier run are "
+                          "never mixed with this one")
+    protected = {"the current folder": Path.cwd().resolve(), "the home folder": Path.home().resolve(),
+                 "the config's folder": Path(config_path).expanduser().resolve().parent}
+    for what, p in protected.items():
+        if o == p or o in p.parents:
+            raise ConfigError("command line", "--out", out_arg, f"with --overwrite, a folder other than {what} or a "
+                              "folder above it (nothing was deleted)")
+    if not is_dataset(o):
+        raise ConfigError("command line", "--out", out_arg, "with --overwrite, a folder holding a pipescan dataset "
+                          "(manifest.json); this one holds other files, so nothing was deleted: remove them "
+                          "yourself or choose another --out")
+    return o
+
+
 def _sensor_wavelengths(setup: RunSetup):
     """Wavelength per channel for the photon count: the laser's in R; with the LED ring on, the
     centres of the sRGB G and B bands (540, 465 nm) for its white light."""
@@ -229,11 +478,16 @@ def _sensor_wavelengths(setup: RunSetup):
     return lam
 
 
-def run(setup: RunSetup, out: Path, progress=True) -> dict:
-    """Render every frame of the trajectory into ``out``; return timing figures."""
+def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False) -> dict:
+    """Render every frame of the trajectory into ``out``; return timing figures.
+
+    The caller holds the dataset's lock (:class:`pipescan.lock.DatasetLock`) and has checked the
+    folder (:func:`check_out`). ``overwrite`` clears the folder once the scene has loaded;
+    ``resume`` keeps the frames that are complete and renders the rest.
+    """
     from . import backend
-    from .io import write_exr, write_json, write_npz, write_png
-    from .rng import child_int, child_rng, child_seed
+    from .io import write_json
+    from .manifest import write_manifest
     from .trajectory import frames
 
     backend.select_variant(*setup.backend)
@@ -262,15 +516,64 @@ def run(setup: RunSetup, out: Path, progress=True) -> dict:
         shapes = mitsuba_shapes(net, "mono", setup.tof.optics.wavelength_m * 1e9)
         tof_sim = ToFSimulator(mi.load_dict({"type": "scene", **shapes}), setup.ring, setup.tof, truth_fn=truth)
     t_load = time.perf_counter() - t0
+    # Only now, with the whole config validated and the scene loaded, is anything deleted or written.
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "run.json", run_info(setup))
+    if overwrite:
+        clear_dataset(out)
     fdir = out / "frames"
-    fdir.mkdir(exist_ok=True)
     frame_list = list(frames(net, setup.trajectory))
+    chash = config_hash(setup)
+    done = set()
+    manifest = manifest_for(setup, len(frame_list), frame_list)
+    if resume:
+        from .io import remove_temp_files
+        from .manifest import read_manifest
+
+        gone = remove_temp_files(out) + remove_temp_files(fdir)
+        if gone:
+            log.info("removed %d temporary files of the interrupted run", len(gone))
+        done = {k for k, *_ in frame_list if frame_complete(setup, fdir, k, chash)}
+        old = read_manifest(out) or {}
+        manifest["created"] = old.get("created", manifest["created"])
+        manifest["resumed"] = old.get("resumed", 0) + 1
+    manifest["frames_done"] = len(done)
+    write_manifest(out, manifest)
+    fdir.mkdir(exist_ok=True)
+    try:
+        stats = _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress)
+        stats["load_s"] = t_load
+        from .tables import write_tables
+
+        write_tables(out)
+        write_json(out / "timing.json", stats)
+    except BaseException as exc:
+        manifest.update(status="failed", error=f"{type(exc).__name__}: {exc}"[:1000],
+                        frames_done=sum(frame_complete(setup, fdir, k, chash) for k, *_ in frame_list))
+        write_manifest(out, manifest)
+        raise
+    manifest.update(status="complete", frames_done=len(frame_list))
+    write_manifest(out, manifest)
+    return stats
+
+
+def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress) -> dict:
+    from .io import write_exr, write_json, write_npz, write_png
+    from .rng import child_int, child_rng, child_seed
+
+    net = setup.network
     times = []
+    bar = None
+    if progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(frame_list), initial=len(done), unit="frame", desc="render", file=sys.stderr,
+                   dynamic_ncols=True)
     for k, s, T, truth in frame_list:
+        if k in done:
+            continue
         tf = time.perf_counter()
-        meta = {"frame": k, "s_m": s, "T_world_from_robot": T, "truth": truth, "run_seed": setup.seed}
+        meta = {"frame": k, "s_m": s, "T_world_from_robot": T, "truth": truth, "run_seed": setup.seed,
+                "config_sha256": chash}
         if renderer is not None:
             from .camera.optics import apply_psf
             from .camera.sensor import simulate, to_png_array
@@ -306,40 +609,84 @@ def run(setup: RunSetup, out: Path, progress=True) -> dict:
             frame = tof_sim(T, child_seed(setup.seed, "tof", k))
             write_npz(fdir / f"tof_{k:05d}.npz", **{c: np.asarray(v) for c, v in frame.table.items()})
             meta["tof"] = {kk: v for kk, v in frame.meta.items() if kk != "histogram"}
-        write_json(fdir / f"frame_{k:05d}.json", meta)
+        write_json(fdir / f"frame_{k:05d}.json", meta)  # last: a frame is complete once its JSON exists
         times.append(time.perf_counter() - tf)
-        if progress:
-            print(f"\rframe {k + 1}/{len(frame_list)}  s={s:.3f} m  {times[-1]:.2f} s", end="", file=sys.stderr, flush=True)
-    if progress:
-        print(file=sys.stderr)
-    stats = {"frames": len(frame_list), "load_s": t_load, "first_frame_s": times[0],
-             "steady_frame_s": float(np.median(times[1:])) if len(times) > 1 else times[0]}
-    write_json(out / "timing.json", stats)
-    return stats
+        if bar is not None:
+            bar.set_postfix_str(f"s={s:.3f} m", refresh=False)
+            bar.update(1)
+        else:
+            log.info("frame %d/%d  s=%.3f m  %.2f s", k + 1, len(frame_list), s, times[-1])
+    if bar is not None:
+        bar.close()
+    return {"frames": len(frame_list), "rendered": len(times), "skipped": len(done),
+            "first_frame_s": times[0] if times else 0.0,
+            "steady_frame_s": float(np.median(times[1:])) if len(times) > 1 else (times[0] if times else 0.0)}
+
+
+def _short(v, n=120) -> str:
+    r = repr(v)
+    return r if len(r) <= n else r[: n - 3] + "..."
+
+
+def _error(exc: ConfigError, what="invalid config") -> int:
+    # Values are shortened: an error never prints a file, only names it.
+    print(f"error: {what}: {exc.where}: field '{exc.field}' = {_short(exc.value)} is invalid; allowed: {exc.allowed}",
+          file=sys.stderr)
+    return 2
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pipescan.render", description=__doc__.splitlines()[0])
     ap.add_argument("config", help="run config (YAML)")
-    ap.add_argument("--out", required=True, help="output folder (must be new or empty, unless --overwrite)")
+    ap.add_argument("--out", required=True, help="output folder (must be new or empty, unless --overwrite or --resume)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key (dotted)")
-    ap.add_argument("--overwrite", action="store_true", help="clear an existing output folder first")
-    ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--overwrite", action="store_true",
+                    help="replace the pipescan dataset in --out (only a folder holding a manifest.json; never the "
+                         "current, home or config folder), once the config has validated")
+    ap.add_argument("--resume", action="store_true",
+                    help="continue an interrupted run in --out with the same config: render only missing frames")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING)
-    out = Path(args.out)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    import yaml
+
+    from .lock import DatasetLock, DatasetLocked
+    from .manifest import read_manifest
+
     try:
+        if args.overwrite and args.resume:
+            raise ConfigError("command line", "--resume", True, "either --resume or --overwrite, not both")
         cfg = apply_overrides(load_config(args.config), args.set)
         setup = prepare(cfg)
-        if out.exists() and any(out.iterdir()) and not args.overwrite:
-            raise ConfigError("command line", "--out", str(out), "a new or empty folder (or pass --overwrite), so "
-                              "that frames of an earlier run are never mixed with this one")
+        out = check_out(args.out, args.config, args.overwrite, args.resume)
     except ConfigError as exc:
-        print(f"error: invalid config: {exc}", file=sys.stderr)
+        return _error(exc)
+    except (TypeError, ValueError, KeyError, AttributeError, OSError, yaml.YAMLError) as exc:
+        # A last resort: every known bad input has a check of its own that names the field.
+        print(f"error: invalid config ({type(exc).__name__}): {_short(str(exc), 300)}", file=sys.stderr)
         return 2
-    if args.overwrite and out.exists():
-        shutil.rmtree(out)
-    stats = run(setup, out, progress=not args.quiet)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        lock = DatasetLock(out).acquire()
+    except DatasetLocked as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: cannot write to --out {args.out}: {exc.strerror}", file=sys.stderr)
+        return 2
+    with lock:
+        try:
+            check_out(args.out, args.config, args.overwrite, args.resume)  # again, now that this process is the writer
+            old = read_manifest(out) if args.resume else None
+            if old is not None and old.get("config_sha256") != config_hash(setup):
+                raise ConfigError("command line", "--resume", str(out), "the config the dataset was rendered with "
+                                  f"(sha256 {str(old.get('config_sha256'))[:12]}..., this one {config_hash(setup)[:12]}...): "
+                                  "resume with the same config and --set options")
+        except ConfigError as exc:
+            return _error(exc, "refused")
+        stats = run(setup, out, progress=not args.quiet, overwrite=args.overwrite, resume=args.resume)
+    if stats["skipped"]:
+        print(f"resumed {out}: {stats['skipped']} frames were complete, rendered {stats['rendered']}", file=sys.stderr)
     print(f"rendered {stats['frames']} frames into {out} (load {stats['load_s']:.2f} s, first frame "
           f"{stats['first_frame_s']:.2f} s, steady {stats['steady_frame_s']:.2f} s/frame)")
     return 0

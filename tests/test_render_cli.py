@@ -39,7 +39,8 @@ def test_render_writes_frames_metadata_and_is_reproducible(tmp_path):
     for k in range(2):
         for f in (f"cam_{k:05d}.exr", f"cam_{k:05d}.png", f"tof_{k:05d}.npz", f"frame_{k:05d}.json"):
             assert f in names
-    run = json.loads((out / "run.json").read_text())
+    run = json.loads((out / "manifest.json").read_text())
+    assert run["status"] == "complete" and run["expected_frames"] == 2 and len(run["config_sha256"]) == 64
     assert run["seed"] == 3 and run["backend"]["variant"] and run["versions"]["mitsuba"]
     src = run["pipescan_source"]  # this checkout is a git work tree: the commit is recorded
     assert src is not None and len(src["commit"]) == 40 and isinstance(src["modified"], bool)
