@@ -55,6 +55,7 @@ class Target:
     name: str
     module: str
     tests: tuple[str, ...]  # globs, relative to the repository root
+    pytest_args: tuple[str, ...] = ()  # e.g. ("-k", "not slow_case") to keep a module's run short
 
 
 # The module under mutation, and the fast tests that exercise it.  tests/test_mutants_<name>.py
@@ -134,9 +135,9 @@ def test_files(target: Target, wt: Path) -> list[str]:
     return files
 
 
-def test_command(files: list[str]) -> str:
+def test_command(files: list[str], extra: tuple[str, ...] = ()) -> str:
     return " ".join([shlex.quote(sys.executable), "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-                     *map(shlex.quote, files)])
+                     *map(shlex.quote, extra), *map(shlex.quote, files)])
 
 
 def _env(wt: Path) -> dict:
@@ -204,7 +205,7 @@ def run(args) -> int:
         target = TARGETS[name]
         db = OUT / f"{name}.sqlite"
         files = test_files(target, wt)
-        cmd = test_command(files)
+        cmd = test_command(files, target.pytest_args)
         if not (args.resume and db.exists()):
             t0 = time.monotonic()
             base = subprocess.run(["nice", "-n", "10", *shlex.split(cmd)], cwd=wt, env=env,
