@@ -25,7 +25,9 @@ equivalent - incompetent)) and every surviving mutant with its diff.  Survivors 
 ``docs/mutation-equivalents.yaml`` (matched by module, operator, original and mutated line) count
 as equivalent.  ``--docs`` also prints the table for docs/testing.md.
 
-An interrupted run resumes with ``run --resume`` (pending mutants only).
+An interrupted run resumes with ``run --resume`` (pending mutants only).  ``recheck`` runs the
+survivors of existing sessions again against the tests at HEAD (kill-tests that landed since),
+as long as the module itself has not changed.
 """
 
 from __future__ import annotations
@@ -58,6 +60,11 @@ class Target:
     pytest_args: tuple[str, ...] = ()  # e.g. ("-k", "not slow_case") to keep a module's run short
 
 
+# the slowest geometry cases (10-20 s each on a loaded 2-core machine) left out of the mutant runs;
+# the full suite still runs them
+SCENE_FAST = ("-k", "not no_gaps and not every_example and not 180 and not 90 and not 1000")
+TOF_FAST = ("-k", "not parallax and not pipelined and not one_kernel and not counting_noise")
+
 # The module under mutation, and the fast tests that exercise it.  tests/test_mutants_<name>.py
 # (the tests written to kill survivors) is added automatically when it exists; so is every
 # file matching a glob here, so new test files of the same family join without an edit.
@@ -68,15 +75,18 @@ TARGETS = {
         Target("waveform", "pipescan/tof/waveform.py",
                ("tests/test_tof_firmware*.py", "tests/test_tof_waveform*.py")),
         Target("beam", "pipescan/tof/beam.py",
-               ("tests/test_tof_waveform*.py", "tests/test_tof_crosstalk*.py")),
+               ("tests/test_tof_waveform*.py", "tests/test_tof_crosstalk*.py"),
+               ("-k", "not batch_independent and not sequential_firing")),
         Target("sensor", "pipescan/camera/sensor.py", ("tests/test_sensor*.py",)),
         Target("lasers", "pipescan/camera/lasers.py",
                ("tests/test_camera_config*.py", "tests/test_camera_geometry*.py",
                 "tests/test_camera_radiometry*.py")),
-        Target("raycast", "pipescan/raycast.py", ("tests/test_scene_geometry*.py",)),
-        Target("mesh", "pipescan/scene/mesh.py", ("tests/test_scene_geometry*.py",)),
+        Target("raycast", "pipescan/raycast.py", ("tests/test_scene_features*.py", "tests/test_scene_geometry*.py"),
+               SCENE_FAST),
+        Target("mesh", "pipescan/scene/mesh.py", ("tests/test_scene_features*.py", "tests/test_scene_geometry*.py"),
+               SCENE_FAST),
         Target("returns", "pipescan/tof/returns.py",
-               ("tests/test_tof_geometry*.py", "tests/test_tof_waveform*.py")),
+               ("tests/test_tof_waveform*.py", "tests/test_tof_geometry*.py"), TOF_FAST),
         Target("ring", "pipescan/detect/ring.py", ("tests/test_detect_ring*.py",)),
     )
 }
@@ -247,6 +257,40 @@ def run(args) -> int:
     return 0
 
 
+def recheck(args) -> int:
+    """Run the survivors again against the tests at HEAD (after kill-tests landed)."""
+    import sqlite3
+
+    wt = Path(args.worktree).resolve()
+    head = prepare_worktree(wt)
+    env = _env(wt)
+    cosmic = str(Path(sys.executable).with_name("cosmic-ray"))
+    for name in (args.modules.split(",") if args.modules else list(TARGETS)):
+        target = TARGETS[name]
+        db, meta_path = OUT / f"{name}.sqlite", OUT / f"{name}.meta.yaml"
+        if not db.exists():
+            continue
+        meta = yaml.safe_load(meta_path.read_text())
+        if _git("diff", "--stat", meta["commit"], head, "--", target.module).strip():
+            _log(f"{name}: {target.module} changed since the session was made: run it anew")
+            continue
+        files = test_files(target, wt)
+        cmd = test_command(files, target.pytest_args)
+        write_config(target, wt, cmd, meta["timeout_s"])
+        with sqlite3.connect(db) as con:
+            n = con.execute("DELETE FROM work_results WHERE test_outcome = 'survived'").rowcount
+        meta.update(tests=files, rechecked=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                    recheck_commit=head)
+        meta_path.write_text(yaml.safe_dump(meta, sort_keys=False))
+        _log(f"{name}: {n} survivors again, tests {files}")
+        try:
+            subprocess.run(["nice", "-n", "10", cosmic, "exec", str(OUT / f"{name}.toml"), str(db)],
+                           cwd=wt, env=env, check=False)
+        finally:
+            _git("checkout", "--force", "--", target.module, cwd=wt)
+    return 0
+
+
 # ----------------------------------------------------------------------------------------- report
 
 
@@ -394,6 +438,10 @@ def main(argv=None) -> int:
     p.add_argument("--resume", action="store_true", help="run the pending mutants of existing sessions")
     p.add_argument("--worktree", default=str(Path(tempfile.gettempdir()) / "pipescan-mutation-wt"))
     p.set_defaults(fn=run)
+    c = sub.add_parser("recheck", help="run the survivors again against the tests at HEAD")
+    c.add_argument("--modules", help="comma-separated names")
+    c.add_argument("--worktree", default=str(Path(tempfile.gettempdir()) / "pipescan-mutation-wt"))
+    c.set_defaults(fn=recheck)
     q = sub.add_parser("report", help="write out/mutation/report.md")
     q.add_argument("--docs", action="store_true", help="print only the table")
     q.add_argument("--fail-under", type=float, default=0.0, help="exit 1 if a module scores below this")
