@@ -28,6 +28,7 @@ Every error names the segment, the field, the value and what is allowed (:class:
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,7 @@ import yaml
 
 from ..errors import ConfigError, require
 
+NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 SIDES = ("left", "right", "up", "down")
 BORE_RANGE_MM = (20.0, 1000.0)
 
@@ -174,6 +176,10 @@ def parse_spec(data: dict, source: str | None = None, known_materials=None) -> N
         known_materials = _known_materials()
     top = _check_keys("network", data, TOP_KEYS, "the network")
     require(isinstance(top["name"], str) and top["name"], "network", "name", top["name"], "a non-empty string")
+    # The name becomes file names (<name>.xml, <name>.png, ...): it must stay inside the output folder.
+    require(bool(NAME_RE.fullmatch(top["name"])) and ".." not in top["name"], "network", "name", top["name"],
+            "a file-name-safe name: letters, digits, '_', '-' and '.', starting with a letter or digit, at most 100 "
+            "characters, no '..' and no '/'")
     bore = _num("network", "bore_mm", top["bore_mm"], *BORE_RANGE_MM)
     wall = _num("network", "wall_mm", top["wall_mm"], 0.0, 100.0, lo_open=True)
     tol = _num("network", "chord_tol_mm", top["chord_tol_mm"], 0.0, 10.0, lo_open=True)
