@@ -2,11 +2,55 @@
 # so no test can kill them.  tools/mutation.py report leaves them out of the score.
 # Each entry is matched on module, operator, the original line and the mutated line (whitespace
 # collapsed), so it survives line moves; if the line is edited, the entry stops matching and the
-# mutant shows up again as a survivor to be judged anew.
-#
-# - module: pipescan/tof/firmware.py
-#   operator: core/NumberReplacer
-#   line: "<original source line, stripped>"
-#   mutated: "<mutated source line, stripped>"
-#   reason: why no input can tell them apart
-[]
+# mutant shows up again as a survivor to be judged anew.  `reason` says why no input tells the
+# mutant from the original.
+
+# ---------------------------------------------------------------- pipescan/tof/firmware.py
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "cols = np.clip(cols, 0, nb - 1)"
+  mutated: "cols = np.clip(cols, -1, nb - 1)"
+  reason: >-
+    Non-wrapping branch only. A column clipped to -1 instead of 0 is always outside the
+    histogram, and `inside` (computed before the clip) replaces its value by 0 in win_f and
+    win_net; the only other use of `cols`, the alias gather, runs only when the histogram wraps,
+    where this line is not reached.
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, -1.0), 0.0"
+  mutated: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, -1.0), -1.0"
+  reason: >-
+    The fallback for den_g >= 0, which never happens where a peak was found: a candidate bin is a
+    local maximum (y0 >= ym, y0 > yp, y0 > 0), so l0 >= lm, l0 > lp and den_g = (lm - l0) + (lp -
+    l0) < 0. Where no peak was found the range, signal and sigma are replaced (signal_fail).
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)"
+  mutated: "delta = np.where(den < 1, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)"
+  reason: >-
+    At a found peak (a local maximum with y0 > 0) den = (ym - y0) + (yp - y0) < 0, so den is
+    never in [0, 1); where no peak was found the range is replaced (signal_fail).
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)"
+  mutated: "delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, - 2.0), 0.0)"
+  reason: >-
+    The inner where only keeps the division finite where the outer where discards the quotient
+    (den >= 0); any non-zero placeholder gives the same delta.
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, -1.0), 0.0)"
+  mutated: "delta = np.where(den < 0, 0.5 * (ym - yp) / np.where(den < 0, den, 0.0), 0.0)"
+  reason: >-
+    As above: the placeholder is divided into only where the outer where discards the result
+    (0/0 = nan there, then replaced by 0.0; numpy warns but the value is the same).
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, -1.0), 0.0"
+  mutated: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, - 2.0), 0.0"
+  reason: The placeholder of the inner where is divided into only where the outer where discards the quotient.
+- module: pipescan/tof/firmware.py
+  operator: core/NumberReplacer
+  line: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, -1.0), 0.0"
+  mutated: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, 0.0), 0.0"
+  reason: The placeholder of the inner where is divided into only where the outer where discards the quotient.
