@@ -73,9 +73,9 @@ TARGETS = {
     for t in (
         Target("firmware", "pipescan/tof/firmware.py", ("tests/test_tof_firmware*.py",)),
         Target("waveform", "pipescan/tof/waveform.py",
-               ("tests/test_tof_firmware*.py", "tests/test_tof_waveform*.py")),
+               ("tests/test_tof_firmware*.py", "tests/test_tof_physics*.py", "tests/test_tof_waveform*.py")),
         Target("beam", "pipescan/tof/beam.py",
-               ("tests/test_tof_waveform*.py", "tests/test_tof_crosstalk*.py"),
+               ("tests/test_tof_physics*.py", "tests/test_tof_waveform*.py", "tests/test_tof_crosstalk*.py"),
                ("-k", "not batch_independent and not sequential_firing")),
         Target("sensor", "pipescan/camera/sensor.py", ("tests/test_sensor*.py",)),
         Target("lasers", "pipescan/camera/lasers.py",
@@ -86,8 +86,9 @@ TARGETS = {
         Target("mesh", "pipescan/scene/mesh.py", ("tests/test_scene_features*.py", "tests/test_scene_geometry*.py"),
                SCENE_FAST),
         Target("returns", "pipescan/tof/returns.py",
-               ("tests/test_tof_waveform*.py", "tests/test_tof_geometry*.py"), TOF_FAST),
-        Target("ring", "pipescan/detect/ring.py", ("tests/test_detect_ring*.py",)),
+               ("tests/test_tof_physics*.py", "tests/test_tof_waveform*.py", "tests/test_tof_geometry*.py"),
+               TOF_FAST),
+        Target("ring", "pipescan/detect/ring.py", ("tests/test_ring_pipeline*.py", "tests/test_detect_ring*.py")),
     )
 }
 
