@@ -27,11 +27,13 @@ def test_circle_and_diameter_clean(cam, R):
     det = make_detector("ring")
     m = det.measure(fr)
     assert m["n_dots"] == 127
-    assert np.max(np.abs(m["circle"]["centre_px"] - c)) < 0.1
-    assert abs(m["circle"]["radius_px"] - r) < 0.1
+    # docs/detectors.md: <= 0.002 px and <= 0.006 mm on clean images (measured <= 0.0016 px and
+    # <= 0.0052 mm over the three bores)
+    assert np.max(np.abs(m["circle"]["centre_px"] - c)) <= 0.002
+    assert abs(m["circle"]["radius_px"] - r) <= 0.002
     d = det.detect(fr)
     assert d.label == "straight"
-    assert abs(d.diameter_mm - 2000 * R) < 0.1
+    assert abs(d.diameter_mm - 2000 * R) <= 0.006
 
 
 @pytest.mark.parametrize("R", BORES_M)
@@ -39,20 +41,22 @@ def test_circle_at_snr5(cam, R):
     _fr0, tr = cam.frame(PipeScene(R))
     c, r = true_circle(tr["uv"])
     det = make_detector("ring")
+    # docs/detectors.md, SNR 5: centre <= 0.07 px, radius <= 0.035 px, diameter <= 0.17 mm with
+    # >= 122 of 127 dots (measured over these seeds: 0.069 px, 0.032 px, 0.075 mm, 122 dots)
     for seed in range(3):
         rng = np.random.default_rng(seed)
         fr, _ = cam.frame(PipeScene(R), noise_sigma=cam.amplitude / 5.0, rng=rng, dtype=np.float32)
         m = det.measure(fr)
-        assert m["n_dots"] >= 120
-        assert np.max(np.abs(m["circle"]["centre_px"] - c)) < 0.5
-        assert abs(m["circle"]["radius_px"] - r) < 0.5
-        assert abs(det.detect(fr).diameter_mm - 2000 * R) < 0.5
+        assert m["n_dots"] >= 122
+        assert np.max(np.abs(m["circle"]["centre_px"] - c)) <= 0.07
+        assert abs(m["circle"]["radius_px"] - r) <= 0.035
+        assert abs(det.detect(fr).diameter_mm - 2000 * R) <= 0.17
 
 
 def test_uint16_and_grey_images(cam):
     fr, _tr = cam.frame(PipeScene(0.05), dtype=np.uint16, rgb=False)
     d = make_detector("ring").detect(fr)
-    assert d.label == "straight" and abs(d.diameter_mm - 100) < 0.1
+    assert d.label == "straight" and abs(d.diameter_mm - 100) <= 0.006  # measured 0.0013 mm
 
 
 def test_sixteen_dots_still_fit():
@@ -63,9 +67,10 @@ def test_sixteen_dots_still_fit():
     det = make_detector("ring")
     m = det.measure(fr)
     assert m["n_dots"] == 16
-    assert np.max(np.abs(m["circle"]["centre_px"] - c)) < 0.1 and abs(m["circle"]["radius_px"] - r) < 0.1
+    # measured 0.0021 px (centre), 0.0018 px (radius), 0.0047 mm (docs/detectors.md)
+    assert np.max(np.abs(m["circle"]["centre_px"] - c)) <= 0.0025 and abs(m["circle"]["radius_px"] - r) <= 0.0025
     d = det.detect(fr)
-    assert d.label == "straight" and abs(d.diameter_mm - 100) < 0.1
+    assert d.label == "straight" and abs(d.diameter_mm - 100) <= 0.005
 
 
 def test_missing_dots_and_outliers_do_not_bias_the_circle(cam):
@@ -100,7 +105,7 @@ def test_distortion_is_undone(cam):
     from pipescan.frames import CameraFrame
 
     d = make_detector("ring").detect(CameraFrame(np.clip(img, 0, 255).astype(np.uint8), meta))
-    assert d.label == "straight" and abs(d.diameter_mm - 100) < 0.15
+    assert d.label == "straight" and abs(d.diameter_mm - 100) <= 0.01  # measured 0.0038 mm
 
 
 R = 0.05
