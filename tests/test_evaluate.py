@@ -1,0 +1,104 @@
+"""End to end: render tiny datasets, evaluate detectors, compare reports; and the failure cases."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pipescan.evaluate import main as evaluate_main
+from pipescan.render import prepare, run
+from pipescan.report import main as report_main
+
+pytestmark = pytest.mark.slow
+
+BASE = {
+    "network": "tee_right",
+    "chord_tol_mm": 0.5,
+    "seed": 2,
+    # straight frames to calibrate on, then the right tee (its mouth starts at 0.85 m)
+    "trajectory": {"start_m": 0.45, "spacing_m": 0.05, "max_frames": 10},
+    "ring_head": {"count": 48, "radius_m": 0.015, "tilt_deg": 30},
+    "tof": {"preset": "vrep-proximity"},
+}
+CAMERA = {"camera": {"width": 160, "height": 120, "fov_x_deg": 90, "distance_behind_ring_m": 0.15},
+          "render": {"spp": 1, "max_depth": 4}, "sensor": {"preset": "ideal"}}
+
+
+@pytest.fixture(scope="module")
+def datasets(tmp_path_factory, variant):
+    root = tmp_path_factory.mktemp("eval")
+    run(prepare(dict(BASE, **CAMERA)), root / "both", progress=False)
+    run(prepare(dict(BASE)), root / "tof_only", progress=False)
+    return root
+
+
+def test_evaluate_two_detectors_and_compare(datasets, tmp_path):
+    rep_a, rep_b = tmp_path / "a", tmp_path / "b"
+    assert evaluate_main([str(datasets / "both"), "--detector", "beam-residual", "--detector", "study-quadrant",
+                          "--out", str(rep_a)]) == 0
+    assert evaluate_main([str(datasets / "both"), "--detector", "beam-residual", "--detector", "ring",
+                          "--calibrate-on", "0:3", "--out", str(rep_b)]) == 0
+    r = json.loads((rep_a / "report.json").read_text())
+    br = r["detectors"]["beam-residual"]
+    assert br["system"] == "tof" and br["calibration"]["frames"] >= 1
+    assert br["scored_frames"] + len(br["not_scored_frames"]) + len(br["no_data_frames"]) == 10
+    conf = np.array(br["confusion"]["matrix"])
+    assert conf.sum() == br["scored_frames"]
+    assert br["accuracy"] == pytest.approx(np.trace(conf) / conf.sum())
+    # the study's sensor on the tee: the rays reach the branch mouth, and the detector says so
+    tee = next(d for d in br["detection_distance_m"] if d["kind"] == "tee")
+    assert tee["reached"] and tee["geometric_limit_m"] is not None
+    assert "t_junction" in br["per_kind"] and br["per_kind"]["t_junction"]["frames"] >= 1
+    for k in ("false_alarms_per_m", "diameter_error_mm", "events", "frames_per_s", "no_data_frames"):
+        assert k in br
+    for fn in ("report.md", "timeline.png", "confusion_beam-residual.png"):
+        assert (rep_a / fn).is_file()
+    rb = json.loads((rep_b / "report.json").read_text())
+    assert rb["detectors"]["ring"]["calibration"]["on"] == "frames 0:3"
+    assert rb["detectors"]["ring"]["calibration"]["frames"] == 3
+    out = tmp_path / "cmp"
+    assert report_main(["compare", str(rep_a), str(rep_b), "--out", str(out)]) == 0
+    page = (out / "compare.md").read_text()
+    assert "B - A" in page and "| T-junction |" in page and (out / "compare_metrics.png").is_file()
+
+
+def test_dataset_without_camera_gives_no_data_for_camera_detectors(datasets, tmp_path):
+    out = tmp_path / "r"
+    assert evaluate_main([str(datasets / "tof_only"), "--detector", "ring", "--detector", "beam-residual", "--out", str(out)]) == 0
+    r = json.loads((out / "report.json").read_text())
+    assert r["detectors"]["ring"]["status"] == "no data" and len(r["detectors"]["ring"]["no_data_frames"]) == 10
+    assert r["detectors"]["beam-residual"]["accuracy"] is not None
+
+
+def test_failing_calibration_is_reported_and_the_others_run(datasets, tmp_path, monkeypatch):
+    from pipescan.detect import study_quadrant
+
+    def broken(self, frames):
+        raise RuntimeError("no straight frames")
+
+    monkeypatch.setattr(study_quadrant.StudyQuadrantDetector, "calibrate", broken)
+    out = tmp_path / "r"
+    assert evaluate_main([str(datasets / "both"), "--detector", "study-quadrant", "--detector", "beam-residual",
+                          "--out", str(out)]) == 0
+    r = json.loads((out / "report.json").read_text())
+    assert "calibration failed" in r["detectors"]["study-quadrant"]["error"]
+    assert r["detectors"]["beam-residual"]["accuracy"] is not None
+
+
+def test_bad_inputs_exit_2_and_leave_no_report(datasets, tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    cases = [
+        [str(empty)],
+        [str(tmp_path / "missing")],
+        [str(datasets / "both"), "--detector", "no-such-detector"],
+        [str(datasets / "both"), "--calibrate-on", "5:5"],
+        [str(datasets / "both"), "--calibrate-on", "x"],
+    ]
+    for k, args in enumerate(cases):
+        out = tmp_path / f"rep{k}"
+        assert evaluate_main(args + ["--out", str(out)]) == 2, args
+        assert not out.exists(), args
+        assert "error:" in capsys.readouterr().err
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".rep")]  # no temp folder left
+    assert report_main(["compare", str(tmp_path / "nothing"), "--out", str(tmp_path / "c")]) == 2
