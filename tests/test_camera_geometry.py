@@ -58,7 +58,11 @@ def test_centroids_match_projection_flat_wall(dist):
     uv = r.project(hits["points"])
     c = dot_centroids(img, uv)
     err = np.linalg.norm(c - uv, axis=1)
-    assert err.max() < 0.1, (err, c, uv)
+    # docs/camera.md: the dots' centroids match cv2.projectPoints of the beam hits to < 0.05 px
+    assert err.max() < 0.05, (err, c, uv)
+    # ... through the pinhole K written out: fx = (W/2) / tan(fov_x/2), principal point ((W-1)/2, (H-1)/2)
+    fx = 80.0 / np.tan(np.radians(30.0))
+    np.testing.assert_allclose(r.K, [[fx, 0, 79.5], [0, fx, 59.5], [0, 0, 1]], rtol=1e-12)
     # the dot at phi = 10 deg (robot right) is on the image right
     assert uv[0, 0] > cam.K()[0, 2]
 
@@ -80,7 +84,7 @@ def test_centroids_match_projection_in_a_pipe():
     assert np.max(np.abs(hits["range_m"] - t_exact)) < 1e-5
     uv = r.project(hits["points"])
     err = np.linalg.norm(dot_centroids(img, uv) - uv, axis=1)
-    assert err.max() < 0.1, err
+    assert err.max() < 0.05, err  # docs/camera.md: < 0.05 px
 
 
 def _pipe_renderer(pose=None, **kw):
