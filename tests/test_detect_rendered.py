@@ -10,6 +10,7 @@ and ``beam-residual``; ``beam-residual`` is also run on the VL53L4CD preset.
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pipescan.dataset import load_run
@@ -103,6 +104,9 @@ def test_ring_across_camera_geometry(request, fixture):
     assert d.diameter_mm == pytest.approx(100, abs=1.5)
     # only bend frame 0: 5 cm into the elbow (frame 1) a camera this far behind the ring is outside the pipe
     assert det.detect(frames["bend"][0].camera).label == "bend_right"
+    # docs/detectors.md: frames where the camera has left the pipe (d >= 0.2 m) read unknown
+    # (measured: 0 to 7 dots found there)
+    assert det.detect(frames["bend"][1].camera).label == "unknown"
 
 
 @pytest.mark.parametrize("name", ["study-quadrant", "beam-residual"])
@@ -119,18 +123,29 @@ def test_beam_residual_on_vl53l4cd_sees_the_tee(study):
     det.calibrate([f.tof for f in study["straight"]])
     assert labels(det, study["straight"], "tof") == [("straight", ())] * 3
     assert labels(det, study["tee"], "tof") == [("t_junction", ("right",))]
-    d = det.detect(study["straight"][0].tof)
-    assert d.diameter_mm == pytest.approx(100, abs=8)  # the wide 18° cone reads a few mm short
+    # The wide 18° cone reads a few mm short: measured 97.6-97.8 mm on the three straight frames
+    # (the narrow vrep-proximity beams read 99.88 mm on the same scene).
+    for f in study["straight"]:
+        assert 96.5 < det.detect(f.tof).diameter_mm < 99.0
 
 
 def test_study_pattern_on_rendered_frames(study):
     det = make_detector("study-pattern")
     det.calibrate([f.camera for f in study["straight"]])
-    assert [lab for lab, _ in labels(det, study["straight"], "camera")] == ["straight"] * 3
+    # The Hough circle is the ring's image: the ring meets the 50 mm wall (R - r0) / tan 30° =
+    # 60.6 mm ahead of the ring, 0.4606 m in front of the camera, f = 320 / tan 20° = 879.2 px:
+    # radius 879.2 x 0.05 / 0.4606 = 95.4 px (measured 92.9-97.6: the ring of dots is ~5 px thick),
+    # centred on the principal point (319.5, 239.5).
+    for f in study["straight"]:
+        d = det.detect(f.camera)
+        assert d.label == "straight"
+        assert abs(d.details["radius_px"] - 95.4) < 3.5, d.details["radius_px"]
+        assert np.hypot(*(np.asarray(d.details["centre_px"]) - (319.5, 239.5))) < 2.0
     # The study's own finding: Algorithm 1 does not always see the right bend. It may miss it, but
-    # it must not report a feature on the wrong side.
-    got = {lab for lab, _ in labels(det, study["bend"], "camera")}
-    assert got <= {"straight", "unknown", "bend_right"}
+    # it must not report a feature on the wrong side; and 5 cm into the elbow, where the camera
+    # 0.4 m behind the ring has left the pipe and sees no ring, it reads unknown.
+    got = [lab for lab, _ in labels(det, study["bend"], "camera")]
+    assert got[0] in {"straight", "bend_right"} and got[1] == "unknown"
 
 
 @pytest.mark.xfail(strict=True, reason="finding: on physically rendered frames Algorithm 1 misses this T "
