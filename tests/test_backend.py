@@ -41,3 +41,25 @@ def test_report_mentions_variant_and_llvm(variant):
 
     text = report()
     assert variant.variant in text and "LLVM" in text
+
+
+def test_scalar_fallback_warns_how_to_get_a_faster_variant():
+    # Neither CUDA nor LLVM works: the scalar variant is chosen, with a warning naming the fixes.
+    code = (
+        "import logging, pipescan.backend as b\n"
+        "logging.basicConfig(level=logging.WARNING, format='%(levelname)s %(message)s')\n"
+        "b._cuda_works = lambda mi: False\n"
+        "b._llvm_works = lambda mi: False\n"
+        "i = b.select_variant()\n"
+        "print(i.variant, i.backend, i.llvm_path)\n"
+    )
+    r = run(code)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["scalar_rgb", "scalar", "None"]
+    warn = [line for line in r.stderr.splitlines() if line.startswith("WARNING")]
+    assert len(warn) == 1, r.stderr
+    assert "scalar" in warn[0] and "karellen-llvm-core" in warn[0] and "DRJIT_LIBLLVM_PATH" in warn[0]
+    # and an automatic choice that finds LLVM does not warn
+    r = run(code.replace("b._llvm_works = lambda mi: False\n", ""))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split()[0] in ("llvm_ad_rgb", "cuda_ad_rgb") and "WARNING" not in r.stderr
