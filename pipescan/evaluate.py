@@ -125,17 +125,21 @@ def has_data(f, system: str) -> bool:
 
 
 def visibility(view: DatasetView) -> dict:
-    """Per system: the features reached in each frame and the wall-hit path position."""
-    from .visibility import PathIndex, frame_reach
+    """Per system: the features reached in each frame and the wall-hit path position (None where
+    the frame has no such sensor). All rays of a system are cast in one batch."""
+    from .visibility import PathIndex, trajectory_reach
 
-    net, ring, path = view.network, view.ring, PathIndex(view.network)
-    beam = view.tof_beam
-    out = {"camera": [], "tof": []}
-    for f in view.frames:
-        T = view.pose(f)
-        for system in ("camera", "tof"):
-            present = (f.camera is not None) if system == "camera" else (f.tof is not None)
-            out[system].append(frame_reach(net, ring, T, system, beam if system == "tof" else None, path) if present else None)
+    net, ring = view.network, view.ring
+    path = PathIndex.cached(net)
+    out = {}
+    for system in ("camera", "tof"):
+        idx = [k for k, f in enumerate(view.frames) if (f.camera if system == "camera" else f.tof) is not None]
+        res = trajectory_reach(net, ring, [view.pose(view.frames[k]) for k in idx], system,
+                               view.tof_beam if system == "tof" else None, path)
+        col = [None] * len(view.frames)
+        for k, r in zip(idx, res):
+            col[k] = r
+        out[system] = col
     return out
 
 

@@ -54,6 +54,15 @@ class PathIndex:
         self.s = np.linspace(0.0, net.length, n)
         self.tree = cKDTree(np.array([net.frame_at(x).o for x in self.s]))
 
+    @classmethod
+    def cached(cls, net) -> "PathIndex":
+        """One index per network object (building it walks the whole path)."""
+        idx = getattr(net, "_path_index", None)
+        if idx is None:
+            idx = cls(net)
+            net._path_index = idx
+        return idx
+
     def __call__(self, points: np.ndarray) -> np.ndarray:
         p = np.asarray(points, float)
         out = np.full(len(p), np.nan)
@@ -65,7 +74,7 @@ class PathIndex:
 
 def reach(net, origins: np.ndarray, dirs: np.ndarray, path: PathIndex | None = None) -> RayReach:
     """Cast world-frame rays ``(n, 3)`` and name the feature each reaches (see the module table)."""
-    path = path or PathIndex(net)
+    path = path or PathIndex.cached(net)
     r = net.raycaster.cast(origins, dirs)
     kind = np.asarray(r["hit_kind"]).astype(str)
     hit = np.isfinite(r["range_m"])
@@ -122,19 +131,35 @@ def sensor_rays(ring, T_world_from_robot: np.ndarray, system: str, beam_cfg=None
 
 
 def frame_reach(net, ring, T_world_from_robot, system: str, beam_cfg=None, path: PathIndex | None = None) -> dict:
-    """Which feature each beam of ``system`` reaches at one pose.
+    """Which feature each beam of ``system`` reaches at one pose: :func:`trajectory_reach` of one pose."""
+    return trajectory_reach(net, ring, [T_world_from_robot], system, beam_cfg, path)[0]
 
-    Returns ``{"beam_feature": (n_beams,) int (-1: none; for a ToF beam, the first feature along the
-    path that any of its sub-rays reaches), "features": sorted list of feature indices reached}``.
+
+def trajectory_reach(net, ring, poses, system: str, beam_cfg=None, path: PathIndex | None = None) -> list:
+    """Which feature each beam of ``system`` reaches at each pose (all rays cast in one batch).
+
+    Returns one dict per pose: ``beam_feature`` (n_beams,) int (-1: none; for a ToF beam, the first
+    feature along the path that any of its sub-rays reaches), ``features`` (sorted indices of the
+    features reached) and ``wall_s_m`` (median path position of the wall hits, None if none).
     """
-    o, d, beam = sensor_rays(ring, T_world_from_robot, system, beam_cfg)
-    rr = reach(net, o, d, path)
+    if not len(poses):
+        return []
+    rays = [sensor_rays(ring, T, system, beam_cfg) for T in poses]
+    n = len(rays[0][0])
+    beam = rays[0][2]
+    rr = reach(net, np.concatenate([r[0] for r in rays]), np.concatenate([r[1] for r in rays]), path)
     nb = ring.n
-    per_beam = np.full(nb, -1)
-    f = rr.feature
-    for b in range(nb):
-        fb = f[(beam == b) & (f >= 0)]
-        if len(fb):
-            per_beam[b] = int(fb.min())  # features are sorted along the path
-    return {"beam_feature": per_beam, "features": sorted(set(int(x) for x in per_beam if x >= 0)),
-            "wall_s_m": float(np.nanmedian(rr.s_m[rr.hit_kind == "wall"])) if np.any(rr.hit_kind == "wall") else None}
+    out = []
+    for k in range(len(poses)):
+        f = rr.feature[k * n:(k + 1) * n]
+        kind = rr.hit_kind[k * n:(k + 1) * n]
+        s = rr.s_m[k * n:(k + 1) * n]
+        # first feature along the path per beam (features are sorted by their start)
+        fb = np.where(f >= 0, f, np.iinfo(np.int64).max)
+        per_beam = np.full(nb, np.iinfo(np.int64).max)
+        np.minimum.at(per_beam, beam, fb)
+        per_beam = np.where(per_beam == np.iinfo(np.int64).max, -1, per_beam)
+        wall = kind == "wall"
+        out.append({"beam_feature": per_beam, "features": sorted(set(int(x) for x in per_beam if x >= 0)),
+                    "wall_s_m": float(np.median(s[wall])) if wall.any() else None})
+    return out
