@@ -24,7 +24,10 @@ SHIPPED_DATA = PACKAGE_DIR / "data"
 def data_roots() -> list[Path]:
     """The ordered search path (see the module doc); only folders that exist."""
     roots = [Path(p) for p in os.environ.get("PIPESCAN_DATA", "").split(os.pathsep) if p]
-    roots += [PACKAGE_DIR.parent, SHIPPED_DATA]
+    checkout = PACKAGE_DIR.parent
+    if (checkout / "pyproject.toml").is_file():  # a source checkout, not site-packages
+        roots.append(checkout)
+    roots.append(SHIPPED_DATA)
     out = []
     for r in roots:
         if r.is_dir() and ((r / "scenes").is_dir() or (r / "materials").is_dir()) and r not in out:
