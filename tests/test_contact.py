@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import cv2
+import numpy as np
 import yaml
 
 
@@ -19,7 +20,20 @@ def test_contact_sheet_from_a_tiny_run(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     img = cv2.imread(str(tmp_path / "sheet.png"))
-    assert img is not None and img.shape[1] > img.shape[0]  # three columns side by side
+    # Three frames, a camera row and a ToF row: 2.6 x 3 by 2.5 x 2 + 0.4 inches at 110 dpi.
+    assert img.shape == (round(5.4 * 110), round(7.8 * 110), 3)
+    # Each column has its polar range plot below: the valid ranges are drawn in tab:blue
+    # (31, 119, 180) there and nowhere above (the sensor images are grey and red).
+    b, g, r = (img[..., k].astype(int) for k in range(3))
+    blue = (np.abs(r - 31) < 40) & (np.abs(g - 119) < 40) & (np.abs(b - 180) < 40)
+    h, w = blue.shape
+    for c in range(3):
+        col = blue[:, c * w // 3:(c + 1) * w // 3]
+        assert col[h // 2:].sum() > 20, c
+        assert col[: int(0.4 * h)].sum() == 0, c
+        # above it, the camera image with the ring of red laser dots
+        dots = (r > 40) & (r > 2 * g + 10) & (r > 2 * b + 10)
+        assert dots[: h // 2, c * w // 3:(c + 1) * w // 3].sum() > 10, c
 
 
 def test_detect_run_example_on_a_straight_run(tmp_path):
