@@ -8,8 +8,11 @@ For every frame along the robot's path it writes, into ``DIR/frames/``:
 - ``frame_NNNNN.json``: metadata (intrinsics, poses, exposure, sensor preset, seeds) and the
   ground truth (segment, diameter, next and previous feature, per-beam truth);
 
-and ``DIR/run.json``: how the run was made (the resolved config, run seed, versions, Mitsuba variant,
-LLVM path, network summary). Sections of the config::
+and ``DIR/manifest.json`` (:mod:`pipescan.manifest`): how the run was made (the config as given and
+resolved, its hash, run seed, versions, Mitsuba variant, LLVM path, network summary) and its status,
+plus the tables ``DIR/frames.parquet`` and ``DIR/beams.parquet`` (:mod:`pipescan.tables`).
+``--overwrite`` replaces only a pipescan dataset, ``--resume`` continues a killed run, and one
+writer at a time holds the folder's lock (see docs/render.md). Sections of the config::
 
     network: study_course          # a name in scenes/ or a path to a spec
     seed: 1                        # the one run seed every random draw derives from
@@ -22,6 +25,7 @@ LLVM path, network summary). Sections of the config::
     render: {spp: 2, max_depth: 8, integrator: ptracer}
     sensor: {preset: imx477, exposure_s: 0.033}      # preset name or file, plus field overrides
     tof: {preset: vl53l4cd}                          # omit for no ToF ring
+    limits: {max_pixels: 16777216, ...}              # resource caps (LIMITS), overridable
 
 Any key can be overridden on the command line: ``--set camera.distance_behind_ring_m=0.3``.
 Per-frame seeds are derived from the run seed with ``numpy.random.SeedSequence`` (frame index as

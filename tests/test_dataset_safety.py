@@ -218,3 +218,35 @@ def test_files_respect_the_umask(tmp_path):
     assert r.returncode == 0, r.stderr
     modes = {p.name: p.stat().st_mode & 0o777 for p in out.rglob("*") if p.is_file()}
     assert modes and all(m == 0o640 for m in modes.values()), modes
+
+
+def test_progress_bar_on_a_terminal_only(tmp_path):
+    import pty
+
+    cfg = write_cfg(tmp_path / "cfg.yaml")
+    import fcntl
+    import struct
+    import termios
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))
+    p = subprocess.Popen([sys.executable, "-m", "pipescan.render", str(cfg), "--out", str(tmp_path / "tty")],
+                         stdout=subprocess.PIPE, stderr=slave, text=True)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            b = os.read(master, 4096)
+        except OSError:
+            break
+        if not b:
+            break
+        chunks.append(b)
+    p.wait(timeout=300)
+    os.close(master)
+    tty = b"".join(chunks).decode(errors="replace")
+    assert p.returncode == 0 and "4/4" in tty and "frame/s" in tty, tty
+    # not a terminal: just the summary line
+    r = subprocess.run([sys.executable, "-m", "pipescan.render", str(cfg), "--out", str(tmp_path / "pipe2")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stderr == "" and r.stdout.startswith("rendered 4 frames")
