@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -67,7 +69,8 @@ def test_opening_gives_no_return(S):
     assert np.all(t["status"][into_hole] == "signal_fail")
     assert np.all(np.isnan(t["range_m"][into_hole]))
     assert np.all(t["status"][wall] != "signal_fail")
-    assert np.all(np.abs(t["range_m"][wall] - ring.straight_range_m(R)[wall]) < 0.01)
+    # within the datasheet's +-7 mm (unit offsets of sigma 1.8 mm plus the curved wall's cone bias)
+    assert np.all(np.abs(t["range_m"][wall] - ring.straight_range_m(R)[wall]) <= 0.007)
 
 
 def test_crack_narrower_than_spot_is_not_a_clean_miss(S):
@@ -83,7 +86,7 @@ def test_crack_narrower_than_spot_is_not_a_clean_miss(S):
     assert exact["status"][0] == "out_of_range"  # the exact ray goes through the slit
     t = simulate_frame(S.scene(pipe=crack), ring, np.eye(4), "vl53l4cd", seed=0).table
     assert t["status"][0] in ("valid", "merged_target", "sigma_fail")
-    assert abs(t["range_m"][0] - wall_r) < 0.02
+    assert abs(t["range_m"][0] - wall_r) <= 0.007  # the datasheet's +-7 mm on a 70 mm range
     # with soil 15 mm behind the slit the return mixes both surfaces: merged or pulled long
     soil = S.cylinder_pipe(R + 0.015)
     outer = [S.scene(pipe=crack, soil=soil), S.scene(pipe=crack)]
@@ -157,25 +160,93 @@ def test_frame_layout(S):
     ].shape == (4, 4)
 
 
-def test_multipath_adds_late_returns_in_metal_pipe(S):
-    """Diffuse (scaled, rusty) pipe: the 3-bounce histogram holds the direct one plus later energy."""
-    sc = S.scene(pipe=S.cylinder_pipe(0.05, bsdf=S.diffuse(0.5)))
-    ring = RingHead(count=16)
+def _two_bounce_by_quadrature(ring, preset, R, rho, beam=0, n=200):
+    """Two-bounce light (fraction of P_t) of one beam in a Lambertian cylinder of radius R (axis x),
+    integrated by hand over the wall in area measure: for each sub-ray's spot x1,
+
+        w rho/pi cos_o1 cos_i2 / |x2 - x1|^2 * rho/pi cos_o2 A eta cos_rx / |rx - x2|^2 dA(x2)
+
+    on a midpoint grid over the receiver's footprint (its FoV cone on the wall). The interior of a
+    cylinder is convex: no occlusion. (cos_o1 cos_i2 / r^2 stays below 1 / (4 R^2): no singularity.)"""
+    from pipescan.tof.beam import beam_geometry
+
+    g = beam_geometry(ring, preset.beam)
+    sel = g["beam"] == beam
+    o, d, w = g["origins"][sel], g["dirs"][sel], g["weights"][sel]
+    rx, ax = g["rx_pos"][beam], g["rx_axis"][beam]
+    cos_fov = math.cos(math.radians(preset.beam.fov_half_deg))
+    gain = preset.optics.rx_aperture_m2 * preset.optics.optics_efficiency
+
+    def wall(o, d):  # the positive root of |o_yz + t d_yz| = R
+        a = d[:, 1] ** 2 + d[:, 2] ** 2
+        b = 2 * (o[:, 1] * d[:, 1] + o[:, 2] * d[:, 2])
+        c = o[:, 1] ** 2 + o[:, 2] ** 2 - R**2
+        return o + ((-b + np.sqrt(b * b - 4 * a * c)) / (2 * a))[:, None] * d
+
+    def normal(x):
+        return -np.stack([0 * x[:, 0], x[:, 1], x[:, 2]], axis=1) / R
+
+    # the footprint's bounding box in (x, phi), from the FoV cone's edge, plus a margin
+    t1 = np.cross(ax, [0.0, 0.0, 1.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(ax, t1)
+    psi = np.linspace(0, 2 * np.pi, 720)
+    tf = math.tan(math.radians(preset.beam.fov_half_deg))
+    edge = ax + tf * (np.cos(psi)[:, None] * t1 + np.sin(psi)[:, None] * t2)
+    e = wall(np.tile(rx, (len(psi), 1)), edge / np.linalg.norm(edge, axis=1, keepdims=True))
+    ph_e = np.arctan2(e[:, 2], -e[:, 1])
+    x_lo, x_hi = e[:, 0].min() - 1e-3, e[:, 0].max() + 1e-3
+    p_lo, p_hi = ph_e.min() - 0.01, ph_e.max() + 0.01
+    xs = x_lo + (np.arange(n) + 0.5) * (x_hi - x_lo) / n
+    ps = p_lo + (np.arange(n) + 0.5) * (p_hi - p_lo) / n
+    X, PH = (a.ravel() for a in np.meshgrid(xs, ps, indexing="ij"))
+    x2 = np.stack([X, -R * np.cos(PH), R * np.sin(PH)], axis=1)
+    n2 = normal(x2)
+    dA = R * (p_hi - p_lo) / n * (x_hi - x_lo) / n
+    v = rx - x2
+    d2 = np.linalg.norm(v, axis=1)
+    v /= d2[:, None]
+    cos_rx, cos_o2 = -(v @ ax), np.einsum("ij,ij->i", n2, v)
+    seen = (cos_rx >= cos_fov) & (cos_o2 > 0)
+    G2 = np.where(seen, rho / np.pi * cos_o2 * gain * cos_rx / d2**2, 0.0) * dA
+    x1 = wall(o, d)
+    n1 = normal(x1)
+    total = 0.0
+    for k in range(len(w)):
+        u = x2 - x1[k]
+        r = np.linalg.norm(u, axis=1)
+        u /= r[:, None]
+        c1, c2 = u @ n1[k], -np.einsum("ij,ij->i", u, n2)
+        ok = (c1 > 0) & (c2 > 0)
+        total += w[k] * np.sum(np.where(ok, rho / np.pi * c1 * c2 / r**2, 0.0) * G2)
+    return total
+
+
+def test_two_bounce_light_in_a_diffuse_pipe_matches_quadrature(S):
+    """Diffuse (rho 0.5) 100 mm pipe, VL53L4CD ring: the light a second bounce adds (about 0.3 % of
+    the direct return: the 9 deg receiver cone sees only the wall around the spot) matches the
+    hand quadrature to 5 standard errors of the Monte Carlo (about 5 %). The direct return matches
+    the radar equation to float32 precision. Before the spawn-offset and TEA-rounds fixes in
+    returns.py this read 18 % low."""
+    R, rho = 0.05, 0.5
+    sc = S.scene(pipe=S.cylinder_pipe(R, bsdf=S.diffuse(rho)))
+    ring = RingHead(count=64)
     base = load_preset("vl53l4cd", waveform={"noise": False})
-    h1 = ToFSimulator(sc, ring, base.replace(max_bounces=1)).tracer.trace(np.eye(4), 0)[
-        "hist"
-    ]
-    sim2 = ToFSimulator(sc, ring, base.replace(max_bounces=3))
-    h2 = np.mean([sim2.tracer.trace(np.eye(4), s)["hist"] for s in range(4)], axis=0)
-    assert h1.sum() > 0
-    extra = h2 - h1
-    # the receiver's 9 deg cone sees only the wall near the spot, so the share is small (~1 %)
-    assert 0.002 * h1.sum() < extra.sum() < 0.2 * h1.sum()
+    K = 512
+    h1 = ToFSimulator(sc, ring, base.replace(max_bounces=1)).tracer.trace(np.eye(4), 0)["hist"]
+    seeds = np.random.default_rng(0).integers(0, 2**32, K)
+    sim2 = ToFSimulator(sc, ring, base.replace(max_bounces=2))
+    h2 = sim2.tracer.trace_batch(np.tile(np.eye(4), (K, 1, 1)), seeds)["hist"]  # (K, n, bins)
+    extra = (h2 - h1[None]).sum(axis=2).ravel()  # one independent estimate per frame and beam
+    se = extra.std() / math.sqrt(extra.size)
+    expect = _two_bounce_by_quadrature(ring, base, R, rho)
+    assert se < 0.015 * expect  # the test has the power it claims
+    assert abs(extra.mean() - expect) < 5 * se + 0.005 * expect
+    assert 0.001 < expect / h1[0].sum() < 0.01
+    # multipath arrives later than the direct return
     bins = np.arange(h1.shape[1])
-    mean_bin = lambda h: (h * bins).sum() / h.sum()
-    assert mean_bin(extra) > mean_bin(
-        h1
-    )  # multipath arrives later than the direct return
+    ex = (h2 - h1[None]).sum(axis=(0, 1))
+    assert (ex * bins).sum() / ex.sum() > (h1.sum(axis=0) * bins).sum() / h1.sum()
 
 
 def test_parallax_blinds_near_targets(S):
@@ -283,14 +354,11 @@ def test_counting_noise_is_poisson_and_independent_between_frames(S):
         )
     )
     h = np.stack([f.meta["histogram"] for f in frames])  # (n, beams, bins)
-    mean_free = (
-        sim.tracer.trace(np.eye(4), 0)["hist"] * sim.signal_per_fraction
-        + sim.ambient_mean
-    )
-    amb = np.isclose(mean_free, sim.ambient_mean, rtol=1e-6)  # bins without laser light
+    amb = sim.tracer.trace(np.eye(4), 0)["hist"] == 0  # bins without laser light
     assert amb.sum() >= 20
     x = h[:, amb]  # (n, n_ambient_bins)
-    lam = sim.ambient_mean
+    # by hand from the preset: dark 1e4 cps x 10 ms x 375 ps per pulse x 95.2 MHz = 3.57 counts
+    lam = 1.0e4 * 0.01 * 3.75e-10 * 9.52e7
     se = np.sqrt(lam / x.size)
     assert abs(x.mean() - lam) < 4 * se
     assert x.var() == pytest.approx(lam, rel=0.05)
@@ -365,9 +433,13 @@ def test_frames_record_detections_per_pulse(S):
     p = load_preset("vl53l4cd", max_bounces=1)  # direct only: no bounce seeds to match
     sim = ToFSimulator(sc, ring, p)
     f = sim(np.eye(4), 0)
-    hist = sim.tracer.trace(np.eye(4), 0)["hist"] * sim.signal_per_fraction
-    pulses = p.optics.rep_rate_hz * p.optics.integration_time_s
-    expect = (hist.sum(axis=1) + sim.ambient_mean * p.waveform.n_bins).max() / pulses
+    # by hand from the preset: N_emit = P t / (h c / lambda), signal = fraction x N_emit x pde,
+    # ambient 3.57 counts per bin (dark 1e4 cps x t x T x f_rep), pulses = f_rep x t
+    n_emit = 4.0e-5 * 0.01 / (6.62607015e-34 * 299_792_458.0 / 9.4e-7)
+    hist = sim.tracer.trace(np.eye(4), 0)["hist"] * n_emit * 0.02
+    ambient = 1.0e4 * 0.01 * 3.75e-10 * 9.52e7
+    pulses = 9.52e7 * 0.01
+    expect = (hist.sum(axis=1) + ambient * 28).max() / pulses
     assert f.meta["detections_per_pulse_max"] == pytest.approx(expect, rel=1e-6)  # float32 sums
     assert 0.005 < f.meta["detections_per_pulse_max"] < 0.05
     bright = ToFSimulator(

@@ -61,6 +61,15 @@ import numpy as np
 from .beam import crosstalk_neighbours
 from .presets import SPEED_OF_LIGHT, ToFPreset
 
+# TEA rounds of the bounce-direction hash. Mitsuba's default (4) correlates the draws of one lane
+# keyed by adjacent words (chi^2 of 3.8 per cell on a 32 x 32 grid of (s2.x, s2.y)), which biased
+# a diffuse pipe's two-bounce light by -8 %; 8 rounds pass (chi^2 1.0), 16 leave a margin.
+TEA_ROUNDS = 16
+# A bounce ray's origin sits SPAWN_EPS (1 + max|p|) metres off the surface (see ReturnTracer._spawn):
+# 64 float32 epsilons, 4 um near the origin (1 of 400,000 cosine rays off the tee network mesh hit
+# within 0.1 mm, 0 at 128 epsilons; legitimate facet-to-facet hits that short exist)
+SPAWN_EPS = 64 * 2.0**-24
+
 
 def _xf_point(m, p):
     return type(p)(
@@ -292,19 +301,28 @@ class ReturnTracer:
                 dr.scatter_reduce(dr.ReduceOp.Add, touched, mi.UInt32(1), row_j, conn_j)
             if k + 1 < self.max_bounces:
                 base = seed + mi.UInt32(3 * k)
-                s1 = mi.sample_tea_float32(g["idx"], base)
+                s1 = mi.sample_tea_float32(g["idx"], base, TEA_ROUNDS)
                 s2 = mi.Point2f(
-                    mi.sample_tea_float32(g["idx"], base + 1),
-                    mi.sample_tea_float32(g["idx"], base + 2),
+                    mi.sample_tea_float32(g["idx"], base + 1, TEA_ROUNDS),
+                    mi.sample_tea_float32(g["idx"], base + 2, TEA_ROUNDS),
                 )
                 bs, bw = bsdf.sample(ctx, si, s1, s2, active)
                 thr = thr * bw[self.channel]
                 active &= (bs.pdf > 0) & (thr > 0)
-                ray = si.spawn_ray(si.to_world(bs.wo))
+                ray = self._spawn(si, si.to_world(bs.wo))
         # flags by atomic add, the own row once after the bounces: plain scatters into one array
         # at several bounces would split the kernel (and evaluate the paths twice)
         dr.scatter_reduce(dr.ReduceOp.Add, touched, mi.UInt32(1), g["beam"], lit)
         return t_first, cos_first, fine, alias, touched
+
+    def _spawn(self, si, d):
+        """The bounce ray leaving vertex ``si`` along ``d``: origin ``SPAWN_EPS (1 + max|p|)`` off
+        the surface, on the side ``d`` leaves (``si.spawn_ray`` uses ``1500 x 2^-24 (1 + max|p|)``,
+        0.1 mm, which moved the grazing wall-to-wall second vertices in a 50 mm pipe by about 1 mm
+        and cut its two-bounce light by 13 %; ``tests/test_tof_physics.py``)."""
+        mi, dr = self.mi, self.dr
+        mag = SPAWN_EPS * (1.0 + dr.max(dr.abs(si.p)))
+        return mi.Ray3f(si.p + si.n * dr.select(dr.dot(si.n, d) >= 0, mag, -mag), d)
 
     def _connect(self, scene, ctx, si, bsdf, rx, rxa, thr, active):
         """Next-event connection of the vertices ``si`` to receivers at ``rx`` (axis ``rxa``).
