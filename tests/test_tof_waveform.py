@@ -52,14 +52,18 @@ def test_peak_at_geometric_path_length(S):
         )  # sub-bin fit, noise-free
 
 
-def _two_bounce_setup(S, h=0.5, split=True):
+def _two_bounce_setup(S, h=0.5, split=True, mirror_reflectance=1.0):
     """Beam up at 45 deg onto a ceiling (z = h) split along the beam: the half of the spot at y > 0
     lands on a diffuse strip (direct return), the half at y < 0 on a perfect mirror that sends it
     onto a small diffuse wall at x = 1.5 h (normal -x), which the receiver sees directly."""
     from pipescan.tof.beam import sub_ray_pattern
 
     rho1, rho2 = 0.6, 0.8
-    mirror = {"type": "conductor", "material": "none"}
+    mirror = {
+        "type": "conductor",
+        "material": "none",
+        "specular_reflectance": {"type": "rgb", "value": float(mirror_reflectance)},
+    }
     shapes = {
         "wall": S.plate(
             [1.5 * h, 0, 0.5 * h], [-1, 0, 0], size_m=0.2 * h, bsdf=S.diffuse(rho2)
@@ -116,11 +120,12 @@ def _two_bounce_setup(S, h=0.5, split=True):
     A = 1e-4
     # radar equation, direct: w rho1/pi cos(theta_o = 45 deg) A cos(theta_rx = 0) / r1^2
     P1 = w_strip * rho1 / math.pi * math.cos(math.pi / 4) * A / r1**2
-    # via the mirror (reflectance 1): w rho2/pi cos(theta_o) A cos(theta_rx) / c^2
+    # via the mirror (reflectance R_m, the path's BSDF sample weight): w R_m rho2/pi cos(theta_o)
+    # A cos(theta_rx) / c^2
     cos_o = 1.5 * h / c
     axis = np.array([1, 0, 1]) / math.sqrt(2)
     cos_rx = float(axis @ (X2 / c))
-    P2 = w_mirror * rho2 / math.pi * cos_o * A * cos_rx / c**2
+    P2 = w_mirror * mirror_reflectance * rho2 / math.pi * cos_o * A * cos_rx / c**2
     return sc, ring, preset, (r1, P1), ((r1 + b + c) / 2, P2)
 
 
@@ -136,8 +141,9 @@ def _peaks(preset, h, expected):
 
 
 def test_mirror_two_bounce_matches_analytic(S):
-    """Whole beam on the mirror: one return, at (r1 + b + c) / 2, with the radar-equation power."""
-    sc, ring, preset, _, (r2, P2) = _two_bounce_setup(S, split=False)
+    """Whole beam on a 60 % mirror: one return, at (r1 + b + c) / 2, with the radar-equation power
+    times the mirror's reflectance (the sample weight of the bounce)."""
+    sc, ring, preset, _, (r2, P2) = _two_bounce_setup(S, split=False, mirror_reflectance=0.6)
     h = ToFSimulator(sc, ring, preset).tracer.trace(np.eye(4), 0)["hist"][0]
     ((pos, P),) = _peaks(preset, h, [r2])
     assert abs(pos - r2) < 0.2 * preset.waveform.bin_m
