@@ -54,3 +54,20 @@
   line: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, -1.0), 0.0"
   mutated: "den_g < 0, 0.5 * (lm - lp) / np.where(den_g < 0, den_g, 0.0), 0.0"
   reason: The placeholder of the inner where is divided into only where the outer where discards the quotient.
+
+# ---------------------------------------------------------------- pipescan/tof/waveform.py
+- module: pipescan/tof/waveform.py
+  operator: core/NumberReplacer
+  line: "total = cdf[-1] if len(cdf) else 0.0"
+  mutated: "total = cdf[-1] if len(cdf) else 1.0"
+  reason: >-
+    Dead branch: the line sits under `if len(lo):` and cdf = np.cumsum(flat[lo]) has len(lo) > 0
+    entries, so the else value is never used.
+- module: pipescan/tof/waveform.py
+  operator: core/ReplaceBinaryOperator_Sub_Add
+  line: "np.add.at(out, lo[np.minimum(pos, len(lo) - 1)], 1.0)"
+  mutated: "np.add.at(out, lo[np.minimum(pos, len(lo) + 1)], 1.0)"
+  reason: >-
+    searchsorted(cdf, u * total, side="right") with u = rng.random() in [0, 1) and total =
+    cdf[-1] returns at most len(lo) - 1 unless u * total rounds up to total, which needs u =
+    1 - 2**-53 (probability about 1e-16 a draw); the clamp is a guard for that case only.
