@@ -65,7 +65,8 @@ def test_neighbour_table():
 
 def test_crosstalk_power_matches_radar_equation(S):
     """With all sensors firing together, each histogram holds the light of every emitter whose
-    spot its receiver sees: totals match a hand-computed radar equation to float32 precision."""
+    spot its receiver sees: totals match a hand-computed radar equation to float32 precision
+    (measured 2.2e-7 at most; 1e-6 leaves room for another summation order of the atomics)."""
     R, rho = 0.05, 0.5
     sc = S.scene(pipe=S.cylinder_pipe(R, bsdf=S.diffuse(rho)))
     ring = RingHead(count=24, radius_m=0.015, tilt_deg=30.0)
@@ -79,8 +80,8 @@ def test_crosstalk_power_matches_radar_equation(S):
     shared = (
         ToFSimulator(sc, ring, together).tracer.trace(np.eye(4), 0)["hist"].sum(axis=1)
     )
-    np.testing.assert_allclose(alone, np.diag(P), rtol=2e-4)
-    np.testing.assert_allclose(shared, P.sum(axis=0), rtol=2e-4)
+    np.testing.assert_allclose(alone, np.diag(P), rtol=1e-6)
+    np.testing.assert_allclose(shared, P.sum(axis=0), rtol=1e-6)
     # interleaved slots: only co-firing sensors within reach add their light
     inter = base.replace(firing={"slots": 4, "crosstalk_reach_deg": 60.0})
     nb = crosstalk_neighbours(ring.phi, inter.firing)
@@ -88,7 +89,7 @@ def test_crosstalk_power_matches_radar_equation(S):
     for j, row in enumerate(nb):
         mask[row[row >= 0], j] = True
     got = ToFSimulator(sc, ring, inter).tracer.trace(np.eye(4), 0)["hist"].sum(axis=1)
-    np.testing.assert_allclose(got, (P * mask).sum(axis=0), rtol=2e-4)
+    np.testing.assert_allclose(got, (P * mask).sum(axis=0), rtol=1e-6)
 
 
 def test_sequential_firing_is_the_default_and_changes_nothing(S):
