@@ -1,0 +1,131 @@
+"""Kill-tests for surviving mutants of ``pipescan/detect/ring.py`` (see docs/testing.md).
+
+The geometric helpers of the pipeline by hand: circumcircles, the Kasa and Gauss-Newton circle
+fits on exact and noisy circles, RANSAC against outliers, the closest approach of two rays, and
+the index slices of the search bands.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pipescan.detect.ring import (
+    _slices,
+    circle_through,
+    closest_points,
+    fit_circle_ransac,
+    kasa_circle,
+    refine_circle,
+)
+
+
+def _circle(c, r, n, phase=0.3, span=2 * math.pi):
+    a = phase + span * np.arange(n) / n
+    return np.stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a)], axis=1)
+
+
+def test_circle_through_by_hand():
+    p1 = np.array([[1.0, 0.0], [0.0, 0.0], [3.0, 4.0]])
+    p2 = np.array([[0.0, 1.0], [2.0, 0.0], [3.0, 4.0]])
+    p3 = np.array([[-1.0, 0.0], [0.0, 2.0], [7.0, 1.0]])
+    c, r = circle_through(p1, p2, p3)
+    assert c[0] == pytest.approx([0.0, 0.0], abs=1e-12) and r[0] == pytest.approx(1.0)
+    assert c[1] == pytest.approx([1.0, 1.0], abs=1e-12) and r[1] == pytest.approx(math.sqrt(2))
+    assert not np.isfinite(r[2])  # two equal points: degenerate
+    # an off-origin circle, points in any order
+    pts = _circle((5.0, -3.0), 2.5, 3, phase=0.1, span=4.0)
+    c, r = circle_through(pts[[2]], pts[[0]], pts[[1]])
+    assert c[0] == pytest.approx([5.0, -3.0], abs=1e-9) and r[0] == pytest.approx(2.5, rel=1e-12)
+    # collinear: no circle
+    _, r = circle_through(np.array([[0.0, 0.0]]), np.array([[1.0, 1.0]]), np.array([[2.0, 2.0]]))
+    assert not np.isfinite(r[0])
+
+
+@pytest.mark.parametrize("c,r", [((0.0, 0.0), 1.0), ((320.5, 240.25), 87.0), ((-4.0, 9.0), 0.3)])
+def test_kasa_and_refine_on_an_exact_circle(c, r):
+    pts = _circle(c, r, 17)
+    kc, kr = kasa_circle(pts)
+    assert kc == pytest.approx(c, abs=1e-9 * max(1.0, r)) and kr == pytest.approx(r, rel=1e-12)
+    gc, gr, rms = refine_circle(pts, (c[0] + 0.1 * r, c[1] - 0.05 * r), 0.9 * r)
+    assert gc == pytest.approx(c, abs=1e-9 * max(1.0, r)) and gr == pytest.approx(r, rel=1e-9)
+    assert rms < 1e-9 * max(1.0, r)
+
+
+def test_kasa_is_biased_on_an_arc_and_gauss_newton_removes_it():
+    """On a short noisy arc the algebraic fit shrinks the radius; the geometric fit does not."""
+    rng = np.random.default_rng(4)
+    c, r = np.array([100.0, 50.0]), 40.0
+    a = np.linspace(0.2, 1.4, 60)
+    rr = r + rng.normal(0, 1.0, len(a))
+    pts = np.stack([c[0] + rr * np.cos(a), c[1] + rr * np.sin(a)], axis=1)
+    kc, kr = kasa_circle(pts)
+    gc, gr, rms = refine_circle(pts, kc, kr, iters=20)
+    res = np.hypot(pts[:, 0] - gc[0], pts[:, 1] - gc[1]) - gr
+    assert rms == pytest.approx(math.sqrt(np.mean(res**2)), rel=1e-12)
+    # the geometric fit minimises the rms distance: better than the Kasa circle and the truth
+    res_k = np.hypot(pts[:, 0] - kc[0], pts[:, 1] - kc[1]) - kr
+    res_t = np.hypot(pts[:, 0] - c[0], pts[:, 1] - c[1]) - r
+    assert rms <= math.sqrt(np.mean(res_k**2)) and rms <= math.sqrt(np.mean(res_t**2))
+    # and it is a stationary point: the gradient of sum(res^2) vanishes
+    d = pts - gc
+    rho = np.hypot(d[:, 0], d[:, 1])
+    grad = np.array([np.sum(res * -d[:, 0] / rho), np.sum(res * -d[:, 1] / rho), np.sum(-res)])
+    assert np.abs(grad).max() < 1e-6
+
+
+def test_refine_circle_few_iterations_still_improve():
+    pts = _circle((0.0, 0.0), 10.0, 12)
+    c1, r1, rms1 = refine_circle(pts, (1.0, -0.5), 9.0, iters=1)
+    c3, r3, rms3 = refine_circle(pts, (1.0, -0.5), 9.0, iters=3)
+    assert rms3 < rms1 < math.sqrt(np.mean((np.hypot(pts[:, 0] - 1.0, pts[:, 1] + 0.5) - 9.0) ** 2))
+    assert rms3 < 1e-6
+
+
+def test_ransac_ignores_outliers():
+    c, r = (200.0, 150.0), 60.0
+    pts = _circle(c, r, 40)
+    rng = np.random.default_rng(0)
+    pts = pts + rng.normal(0, 0.05, pts.shape)
+    out_idx = [3, 11, 25, 31]
+    radial = (pts[out_idx] - c) / r
+    pts[out_idx] += radial * np.array([[15.0], [-20.0], [8.0], [-30.0]])  # off the circle
+    order = np.argsort(np.arctan2(pts[:, 1] - c[1], pts[:, 0] - c[0]))
+    fc, fr, inl, rms = fit_circle_ransac(pts, order, trials=64, thr=1.0, seed=1)
+    assert fc == pytest.approx(c, abs=0.05) and fr == pytest.approx(r, abs=0.05)
+    assert inl.sum() == 36 and not inl[out_idx].any()
+    good = ~np.isin(np.arange(40), out_idx)
+    res = np.hypot(pts[good, 0] - fc[0], pts[good, 1] - fc[1]) - fr
+    assert rms == pytest.approx(math.sqrt(np.mean(res**2)), rel=1e-6)
+    assert rms < 0.1
+
+
+def test_ransac_on_degenerate_points_returns_none():
+    pts = np.zeros((6, 2))
+    assert fit_circle_ransac(pts, np.arange(6), trials=10, thr=1.0, seed=0) is None
+
+
+def test_closest_points_by_hand():
+    # camera ray along +x from (0, 0, 1); laser ray along +y from (2, -3, 0): closest at x=2, y=0
+    C = np.array([[0.0, 0.0, 1.0]])
+    d = np.array([[1.0, 0.0, 0.0]])
+    o = np.array([[2.0, -3.0, 0.0]])
+    l = np.array([[0.0, 1.0, 0.0]])
+    s, t, P2, gap = closest_points(C, d, o, l)
+    assert s[0] == pytest.approx(2.0) and t[0] == pytest.approx(3.0)
+    assert P2[0] == pytest.approx([2.0, 0.0, 0.0]) and gap[0] == pytest.approx(1.0)
+    # intersecting rays at an angle: gap 0, both parameters by hand
+    u = np.array([[math.cos(0.4), math.sin(0.4), 0.0]])
+    s, t, P2, gap = closest_points(np.array([[0.0, 0.0, 0.0]]), np.array([[1.0, 0.0, 0.0]]),
+                                   np.array([[5.0, 0.0, 0.0]]) - 2.0 * u, u)
+    assert s[0] == pytest.approx(5.0) and t[0] == pytest.approx(2.0) and gap[0] == pytest.approx(0.0, abs=1e-12)
+    assert P2[0] == pytest.approx([5.0, 0.0, 0.0])
+
+
+def test_slices_by_hand():
+    np.testing.assert_array_equal(_slices(np.array([2, 10, 5]), np.array([5, 12, 5])), [2, 3, 4, 10, 11])
+    np.testing.assert_array_equal(_slices(np.array([0, 7]), np.array([1, 3])), [0])
+    assert _slices(np.array([4, 4]), np.array([4, 2])).shape == (0,)
+    np.testing.assert_array_equal(_slices(np.array([3]), np.array([6])), [3, 4, 5])
