@@ -68,13 +68,14 @@ def test_status_codes_listed():
     }
 
 
-@pytest.mark.parametrize("r", [0.012, 0.105, 0.4567, 1.05])
-def test_single_pulse_sub_bin(p, r):
+@pytest.mark.parametrize("r,tol", [(0.012, 3e-4), (0.105, 1e-6), (0.4567, 1e-6), (1.05, 1e-6)])
+def test_single_pulse_sub_bin(p, r, tol):
     out = _read(p, [_pulse(p, r, 5000.0)])
     assert out["status"][0] == "valid"
-    assert (
-        abs(out["range_m"][0] - r) < 0.03 * p.waveform.bin_m
-    )  # under 2 mm with 56 mm bins
+    # the log-parabola fit is exact for a Gaussian pulse (docs): float rounding only; at 12 mm the
+    # pulse sits 3.2 bins from the histogram's start and this synthetic one has no wrapped tail
+    # (0.16 mm)
+    assert abs(out["range_m"][0] - r) < tol
 
 
 def test_empty_is_signal_fail(p):
@@ -114,7 +115,7 @@ def test_range_limits():
         p, [_pulse(p, 0.05, 5000.0), _pulse(p, 0.9, 5000.0), _pulse(p, 0.3, 5000.0)]
     )
     assert list(out["status"]) == ["below_min_range", "out_of_range", "valid"]
-    assert out["range_m"][0] == pytest.approx(0.05, abs=0.002) and np.isnan(
+    assert out["range_m"][0] == pytest.approx(0.05, abs=1e-5) and np.isnan(
         out["range_m"][1]
     )
 
@@ -123,8 +124,8 @@ def test_first_versus_strongest(p):
     h = _pulse(p, 0.15, 2000.0) + _pulse(p, 0.9, 9000.0)
     first = _read(p, [h])
     strongest = _read(load_preset(p, firmware={"peak": "strongest"}), [h])
-    assert first["range_m"][0] == pytest.approx(0.15, abs=0.005)
-    assert strongest["range_m"][0] == pytest.approx(0.9, abs=0.005)
+    assert first["range_m"][0] == pytest.approx(0.15, abs=1e-5)
+    assert strongest["range_m"][0] == pytest.approx(0.9, abs=1e-5)
 
 
 def test_unit_bias_seeded_by_serial():
@@ -140,10 +141,13 @@ def test_unit_bias_seeded_by_serial():
 
 
 def test_poisson_noise_spread(p):
-    """Sigma estimate is consistent with the spread of seeded Poisson draws (within 35 %)."""
+    """The sigma estimate is the shot-noise limit of a centroid; the firmware's log-parabola fit on
+    the filtered histogram spreads 1.2 times that (sigma / spread = 0.83 over 20,000 draws, at
+    300 to 3000 counts). 2000 draws: the sample std is within 1.6 % (one s.e.), so 0.83 +- 0.07."""
     rng = np.random.default_rng(5)
+    n = 2000
     mean = _pulse(p, 0.8, 300.0) + 0.5
-    draws = rng.poisson(np.tile(mean, (400, 1))).astype(float)
+    draws = rng.poisson(np.tile(mean, (n, 1))).astype(float)
     out = waveform_readout(
         draws,
         np.zeros_like(draws),
@@ -151,14 +155,15 @@ def test_poisson_noise_spread(p):
         0.5,
         _sigma_bins(p),
         p,
-        np.zeros(400),
-        np.zeros(400),
+        np.zeros(n),
+        np.zeros(n),
         rng,
     )
     ok = out["status"] == "valid"
     assert ok.mean() > 0.95
     spread = np.std(out["range_m"][ok])
-    assert np.median(out["sigma_m"][ok]) == pytest.approx(spread, rel=0.35)
+    assert np.median(out["sigma_m"][ok]) / spread == pytest.approx(0.83, abs=0.07)
+    assert abs(np.mean(out["range_m"][ok]) - 0.8) < 5 * spread / math.sqrt(ok.sum())  # unbiased
 
 
 def test_poisson_splitting_matches_per_bin_draws():
@@ -352,3 +357,25 @@ def test_status_priority(p):
     weak = _hand_pulse(0.6, 120.0)
     out = _read(q, [weak], alias=weak[None, :], ambient=40.0)
     assert out["status"][0] == "wrap_around"  # over sigma_fail (sigma > 15 mm here)
+
+
+def test_too_few_counts_is_signal_fail():
+    """A peak above the detection threshold (dark histogram: noise floor of 1 count) with fewer net
+    counts than min_signal_counts (20) is signal_fail; 40 counts read valid."""
+    p = load_preset("vl53l4cd", firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0,
+                                          "sigma_limit_m": math.inf})
+    peak1, noise = _filtered_noise_and_peak(_hand_pulse(0.5, 1.0), 1.0)
+    assert 15.0 * peak1 > 5.0 * noise  # 15 counts pass the threshold
+    out = _read(p, [_hand_pulse(0.5, 15.0), _hand_pulse(0.5, 40.0)])
+    assert list(out["status"]) == ["signal_fail", "valid"]
+
+
+def test_ambient_window_is_poisson_over_n_bins():
+    """The VCSEL-off window counts n_bins bins: its per-bin estimate has mean a and variance a/n."""
+    from pipescan.tof.firmware import ambient_estimate
+
+    a, nb, n = 3.57, 28, 20000
+    est = ambient_estimate(a, nb, n, np.random.default_rng(3))
+    assert abs(est.mean() - a) < 5 * math.sqrt(a / nb / n)
+    assert est.var() == pytest.approx(a / nb, rel=5 * math.sqrt(2 / n))
+    assert np.all(ambient_estimate(a, nb, 4, None) == a)

@@ -37,6 +37,7 @@ def test_peak_at_geometric_path_length(S):
         "vl53l4cd",
         beam={"baseline_m": 0.0, "divergence_half_deg": 0.5},
         waveform={"noise": False},
+        firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0},
     )
     ring = RingHead(count=4, radius_m=0.0, tilt_deg=0.2)
     sc = S.scene(plate=S.plate([0, 0, 0], [-1, 0, 0], size_m=2.0))
@@ -47,9 +48,8 @@ def test_peak_at_geometric_path_length(S):
         h = f.meta["histogram"]
         centre = start + (np.argmax(h, axis=1) + 0.5) * bin_m
         assert np.all(np.abs(centre - D) <= bin_m), (D, centre)
-        assert np.all(
-            np.abs(f.table["range_m"] - D) < 0.1 * bin_m
-        )  # sub-bin fit, noise-free
+        # sub-bin fit, noise-free, no unit bias or rounding: 0.02 mm measured
+        assert np.all(np.abs(f.table["range_m"] - D) < 1e-4)
 
 
 def _two_bounce_setup(S, h=0.5, split=True, mirror_reflectance=1.0):
@@ -187,8 +187,8 @@ def test_direct_radiometry_one_over_r_squared(S):
     expect = (
         0.88 / math.pi * p.optics.rx_aperture_m2 * p.optics.optics_efficiency / 0.2**2
     )
-    assert tot[0] == pytest.approx(expect, rel=0.01)
-    assert tot[0] / tot[1] == pytest.approx(4.0, rel=0.01)
+    assert tot[0] == pytest.approx(expect, rel=1e-3)
+    assert tot[0] / tot[1] == pytest.approx(4.0, rel=1e-3)
 
 
 @pytest.mark.parametrize("name", sorted(DATASHEET_CASES))
