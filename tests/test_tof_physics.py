@@ -218,3 +218,49 @@ def test_flat_target_calibration(S):
         reads[cal] = ToFSimulator(sc, ring, p)(_pose_x(-D), 0).table["range_m"]
     np.testing.assert_allclose(reads[True], D, atol=5e-4)
     np.testing.assert_allclose(reads[False], D * k, atol=5e-4)
+
+
+# -- geometry of the sensor, serials ------------------------------------------------------------
+
+def test_sunflower_angles_and_receiver_placement():
+    """Point k of the pattern at angle k x 137.508 deg; the receiver baseline_m from the emitter
+    along the ring tangent (0, sin phi, cos phi), -x, or inward -u(phi), u = (0, -cos phi, sin phi)."""
+    from pipescan.tof.beam import beam_geometry, sub_ray_pattern
+
+    off, _ = sub_ray_pattern(load_preset("vl53l4cd").beam)
+    golden = math.radians(137.50776405003785)
+    psi = np.arctan2(off[:, 1], off[:, 0])
+    k = np.arange(len(off))
+    np.testing.assert_allclose(np.angle(np.exp(1j * (psi - k * golden))), 0.0, atol=1e-9)
+    ring = RingHead(angles_deg=(0.0, 90.0, 200.0), radius_m=0.015, tilt_deg=30.0)
+    ph = np.radians([0.0, 90.0, 200.0])
+    u = np.stack([0 * ph, -np.cos(ph), np.sin(ph)], axis=1)
+    b = 0.004
+    expect = {
+        "tangential": np.stack([0 * ph, np.sin(ph), np.cos(ph)], axis=1),
+        "axial": np.tile([-1.0, 0.0, 0.0], (3, 1)),
+        "radial": -u,
+    }
+    for name, bdir in expect.items():
+        cfg = load_preset("vl53l4cd", beam={"baseline_m": b, "baseline_dir": name}).beam
+        g = beam_geometry(ring, cfg)
+        np.testing.assert_allclose(g["centre_o"], 0.015 * u, atol=1e-15)
+        np.testing.assert_allclose(g["rx_pos"], 0.015 * u + b * bdir, atol=1e-15)
+        axis = math.cos(math.radians(30)) * np.array([1.0, 0, 0]) + math.sin(math.radians(30)) * u
+        np.testing.assert_allclose(g["rx_axis"], axis, atol=1e-15)
+
+
+def test_unit_bias_follows_the_serial_not_the_slot(S):
+    """Default serials are "<preset>-<slot id>"; a unit's offset goes with its serial: swapping the
+    serials of two sensors square-on to one plate swaps their readings, frame after frame."""
+    sc = S.scene(plate=S.plate([0, 0, 0], [-1, 0, 0], size_m=2.0))
+    ring = RingHead(count=2, radius_m=0.0, tilt_deg=0.1)
+    p = load_preset("vl53l4cd", beam={"baseline_m": 0.0, "divergence_half_deg": 0.5},
+                    waveform={"noise": False}, firmware={"range_resolution_m": 0.0}, max_bounces=1)
+    a = ToFSimulator(sc, ring, p)
+    assert a.serials == ["vl53l4cd-0", "vl53l4cd-1"]
+    b = ToFSimulator(sc, ring, p, serials=["vl53l4cd-1", "vl53l4cd-0"])
+    ra, rb = (s(_pose_x(-0.5), 3).table["range_m"] for s in (a, b))
+    np.testing.assert_allclose(ra, rb[::-1], atol=1e-6)  # the two slots differ by float32 only
+    assert abs(ra[0] - ra[1]) > 1e-4  # the two units really differ (offset sigma 1.8 mm)
+    assert a(_pose_x(-0.5), 4).meta["serials"] == a.serials

@@ -149,6 +149,9 @@ def test_mirror_two_bounce_matches_analytic(S):
     assert abs(pos - r2) < 0.2 * preset.waveform.bin_m
     assert P == pytest.approx(P2, rel=1e-3)
     assert h.sum() == pytest.approx(P2, rel=1e-3)  # a delta mirror has no direct return
+    # max_bounces counts scattering vertices: 1 = direct returns only, so nothing comes back here
+    direct = ToFSimulator(sc, ring, preset.replace(max_bounces=1)).tracer.trace(np.eye(4), 0)
+    assert direct["hist"].sum() == 0.0
 
 
 def test_two_bounce_peaks_and_relative_heights(S):
