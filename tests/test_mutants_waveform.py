@@ -107,3 +107,12 @@ def test_small_threshold_is_a_parameter():
     np.testing.assert_array_equal(draw_counts(s, 0.0, np.random.default_rng(1), small=0.1),
                                   np.random.default_rng(1).poisson(s))
     assert math.isclose(draw_counts(np.zeros(3), 0.0, np.random.default_rng(1)).sum(), 0.0)
+
+
+def test_a_dark_histogram_with_under_one_count_in_total_still_gets_counts():
+    """Dark bins summing to 0.3 counts: one Poisson(0.3) draw per call, not zero."""
+    s = np.full(30, 0.01)
+    rng = np.random.default_rng(21)
+    tot = np.array([draw_counts(s, 0.0, rng).sum() for _ in range(3000)])
+    assert tot.mean() == pytest.approx(0.3, abs=5 * math.sqrt(0.3 / 3000))
+    assert np.mean(tot == 0) == pytest.approx(math.exp(-0.3), abs=0.03)
