@@ -482,13 +482,21 @@ def _sensor_wavelengths(setup: RunSetup):
     return lam
 
 
-def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False) -> dict:
+def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False, locked=False) -> dict:
     """Render every frame of the trajectory into ``out``; return timing figures.
 
-    The caller holds the dataset's lock (:class:`pipescan.lock.DatasetLock`) and has checked the
-    folder (:func:`check_out`). ``overwrite`` clears the folder once the scene has loaded;
-    ``resume`` keeps the frames that are complete and renders the rest.
+    ``overwrite`` clears the folder once the scene has loaded (the CLI checks first that it holds a
+    dataset: :func:`check_out`); ``resume`` keeps the frames that are complete and renders the rest.
+    ``run`` takes the dataset's lock (:class:`pipescan.lock.DatasetLock`) itself unless the caller
+    holds it (``locked=True``), so a second writer fails with :class:`pipescan.lock.DatasetLocked`.
     """
+    if not locked:
+        from .lock import DatasetLock
+
+        Path(out).mkdir(parents=True, exist_ok=True)
+        with DatasetLock(out):
+            return run(setup, Path(out), progress, overwrite, resume, locked=True)
+    out = Path(out)
     from . import backend
     from .io import write_json
     from .manifest import write_manifest
@@ -688,7 +696,7 @@ def main(argv=None) -> int:
                                   "resume with the same config and --set options")
         except ConfigError as exc:
             return _error(exc, "refused")
-        stats = run(setup, out, progress=not args.quiet, overwrite=args.overwrite, resume=args.resume)
+        stats = run(setup, out, progress=not args.quiet, overwrite=args.overwrite, resume=args.resume, locked=True)
     if stats["skipped"]:
         print(f"resumed {out}: {stats['skipped']} frames were complete, rendered {stats['rendered']}", file=sys.stderr)
     print(f"rendered {stats['frames']} frames into {out} (load {stats['load_s']:.2f} s, first frame "
