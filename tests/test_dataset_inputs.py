@@ -162,3 +162,19 @@ def test_fuzz_every_field_gives_config_error_or_a_valid_setup(field, value):
         prepare(cfg)
     except ConfigError:
         pass
+
+
+def test_json_schema_accepts_the_examples_and_refuses_wrong_types():
+    from pathlib import Path
+
+    jsonschema = pytest.importorskip("jsonschema")
+    from pipescan.config import read_yaml
+    from pipescan.schema import config_schema
+
+    schema = config_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    for name in ("study_course", "quickstart"):
+        jsonschema.validate(read_yaml(Path(__file__).parent.parent / "examples" / f"{name}.yaml"), schema)
+    for bad in ({"camera": {"fov_x_deg": "ninety"}}, {"camera": 5}, {"colour": "red"}, {"network": 42}):
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate({"network": "straight"} | bad, schema)
