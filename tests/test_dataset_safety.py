@@ -250,3 +250,16 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     r = subprocess.run([sys.executable, "-m", "pipescan.render", str(cfg), "--out", str(tmp_path / "pipe2")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stderr == "" and r.stdout.startswith("rendered 4 frames")
+
+
+def test_overwrite_accepts_a_dataset_from_before_manifests(tmp_path):
+    cfg = write_cfg(tmp_path / "cfg.yaml")
+    old = tmp_path / "old"
+    (old / "frames").mkdir(parents=True)
+    (old / "frames" / "frame_00000.json").write_text("{}")
+    (old / "run.json").write_text(json.dumps({"pipescan": "0.1.0", "config": {}, "seed": 1}))
+    r = cli(cfg, old, "--resume")  # no manifest: nothing to resume
+    assert r.returncode == 2 and "manifest" in r.stderr
+    r = cli(cfg, old, "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert not (old / "run.json").exists() and json.loads((old / "manifest.json").read_text())["status"] == "complete"
