@@ -1,0 +1,177 @@
+"""Sweeps: a 2 x 2 grid with 2 seeds end to end, the warm cache, resume after a kill, the
+minimum-count search (synthetic and real), local vs Ray, and bad sweep files."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipescan import sweep as S
+
+pytestmark = pytest.mark.slow
+
+BASE = {
+    "network": "tee_right",
+    "chord_tol_mm": 0.5,
+    "seed": 1,
+    "trajectory": {"start_m": 0.45, "spacing_m": 0.05, "max_frames": 10},
+    "ring_head": {"count": 48, "radius_m": 0.015, "tilt_deg": 30},
+    "tof": {"preset": "vrep-proximity"},
+}
+GRID = {"base": "base.yaml", "mode": "grid", "axes": {"ring_head.count": [16, 48], "ring_head.tilt_deg": [25, 30]},
+        "seeds": [1, 2], "detectors": ["beam-residual", "study-quadrant"],
+        "metrics": ["accuracy", "events.recall", "diameter_error_mm.mean"]}
+
+
+def write(tmp, name, doc):
+    p = tmp / name
+    p.write_text(yaml.safe_dump(doc))
+    return p
+
+
+def table(path):
+    with open(path) as fh:
+        return sorted(csv.DictReader(fh), key=lambda r: (int(r["point"]), int(r["seed"]), r["detector"]))
+
+
+@pytest.fixture(scope="module")
+def grid_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sweep")
+    write(tmp, "base.yaml", BASE)
+    sw = write(tmp, "grid.yaml", GRID)
+    t0 = time.perf_counter()
+    assert S.main([str(sw), "--out", str(tmp / "out"), "--cache", str(tmp / "cache"), "--quiet", "--workers", "2"]) == 0
+    return tmp, sw, time.perf_counter() - t0
+
+
+def test_grid_renders_evaluates_and_tabulates(grid_run):
+    tmp, _sw, _t = grid_run
+    out = tmp / "out"
+    rows = table(out / "table.csv")
+    assert len(rows) == 2 * 2 * 2 * 2  # points x seeds x detectors
+    assert {(r["ring_head.count"], r["ring_head.tilt_deg"]) for r in rows} == {("16", "25"), ("16", "30"), ("48", "25"), ("48", "30")}
+    assert {r["seed"] for r in rows} == {"1", "2"} and {r["detector"] for r in rows} == {"beam-residual", "study-quadrant"}
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert len(ok) >= 12 and all(0.0 <= float(r["accuracy"]) <= 1.0 for r in ok)
+    assert all(r["accuracy"] == "" for r in rows if r["status"] == "error")  # e.g. a failed calibration
+    import pyarrow.parquet as pq
+
+    pt = pq.read_table(out / "table.parquet")
+    assert pt.num_rows == 16 and "events.recall" in pt.column_names
+    assert (out / "accuracy.png").is_file() and "Means over seeds" in (out / "summary.md").read_text()
+    assert len(list((tmp / "cache" / "datasets").iterdir())) == 8  # one render per point and seed
+
+
+def test_warm_cache_renders_nothing_and_is_quick(grid_run):
+    tmp, sw, t_first = grid_run
+    t0 = time.perf_counter()
+    assert S.main([str(sw), "--out", str(tmp / "again"), "--cache", str(tmp / "cache"), "--quiet"]) == 0
+    t_warm = time.perf_counter() - t0
+    assert table(tmp / "again" / "table.csv") == table(tmp / "out" / "table.csv")
+    assert '"rendered_now": 0' in (tmp / "again" / "sweep.json").read_text()
+    assert t_warm < 0.1 * t_first, (t_warm, t_first)
+
+
+def test_killed_sweep_resumes_to_the_same_table(grid_run):
+    tmp, sw, _t = grid_run
+    cache = tmp / "cache_kill"
+    args = [sys.executable, "-m", "pipescan.sweep", str(sw), "--out", str(tmp / "killed"), "--cache", str(cache),
+            "--quiet", "--workers", "1"]
+    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 300
+        ev = cache / "evaluations"
+        while time.time() < deadline and not (ev.is_dir() and list(ev.glob("*.json"))):
+            time.sleep(0.2)
+        assert list((cache / "evaluations").glob("*.json")), "no point finished in time"
+    finally:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.wait()
+    done_before = len(list((cache / "evaluations").glob("*.json")))
+    assert 1 <= done_before < 8
+    assert S.main([str(sw), "--out", str(tmp / "killed"), "--cache", str(cache), "--quiet", "--workers", "2"]) == 0
+    assert table(tmp / "killed" / "table.csv") == table(tmp / "out" / "table.csv")
+    rendered = int(yaml.safe_load((tmp / "killed" / "sweep.json").read_text())["rendered_now"])
+    assert rendered <= 8 - done_before  # the finished points were kept
+
+
+class FakeBackend:
+    """Synthetic metric: the diameter error is 0 at counts >= 37 and grows below."""
+
+    def __init__(self):
+        self.counts = []
+
+    def map(self, tasks):
+        for i, t in enumerate(tasks):
+            n = t["cfg"]["ring_head"]["keep"]
+            self.counts.append(n)
+            err = 0.0 if n >= 37 else (37 - n) * 0.1
+            yield i, {"hash": t["hash"], "report": {"ring": {"diameter_error_mm": {"mean": err}}}, "rendered": True}
+
+
+def test_minimum_count_finds_the_known_answer_on_a_synthetic_metric(tmp_path):
+    write(tmp_path, "base.yaml", dict(BASE, ring_head={"count": 127}))
+    sw = S.load_sweep(write(tmp_path, "m.yaml", {"base": "base.yaml", "mode": "minimum-count", "seeds": [1, 2],
+                                                 "count": {"key": "ring_head.keep", "min": 4, "max": 127},
+                                                 "metric": "diameter_error_mm.mean", "tolerance": 0.05,
+                                                 "detectors": ["ring"]}))
+    fake = FakeBackend()
+    res = S.SweepRunner(sw, tmp_path / "out", fake, tmp_path / "cache", progress=False).run()
+    assert res["ring"]["minimum"] == 37 and res["ring"]["failing_below"] == 36
+    # bracketing at doubling distances below 127, then bisection: a few counts, never all of them
+    assert set(fake.counts) >= {127, 126, 125, 123, 119, 111, 95, 63, 37, 36} and len(set(fake.counts)) < 20
+    assert fake.counts.count(37) == 2  # each count once per seed
+
+
+def test_minimum_count_on_a_small_real_case(tmp_path):
+    """Fewest beams of the study's quadrant detector that still see the tee (event recall of the
+    full 24-beam ring), on the study's proximity sensor."""
+    write(tmp_path, "base.yaml", dict(BASE, ring_head={"count": 24, "radius_m": 0.015, "tilt_deg": 30}))
+    p = write(tmp_path, "m.yaml", {"base": "base.yaml", "mode": "minimum-count", "seeds": [1],
+                                   "count": {"key": "ring_head.keep", "min": 2, "max": 24},
+                                   "metric": "events.recall", "tolerance": 0.0, "detectors": ["study-quadrant"]})
+    assert S.main([str(p), "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--quiet", "--workers", "2"]) == 0
+    rows = table(tmp_path / "out" / "table.csv")
+    recall = {int(r["ring_head.keep"]): float(r["events.recall"]) for r in rows}
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    m = int(summary.split("| study-quadrant | **")[1].split("**")[0])
+    assert recall[m] >= recall[24] and all(recall[n] < recall[24] for n in recall if n < m)
+
+
+def test_local_and_ray_backends_give_the_same_table(grid_run):
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        pytest.skip("Ray is not installed here (pip install 'pipescan[ray]'); the Ray back end was not tested")
+    tmp, sw, _t = grid_run
+    assert S.main([str(sw), "--out", str(tmp / "ray"), "--cache", str(tmp / "cache_ray"), "--quiet", "--backend", "ray",
+                   "--workers", "2"]) == 0
+    import ray
+
+    ray.shutdown()
+    assert table(tmp / "ray" / "table.csv") == table(tmp / "out" / "table.csv")
+
+
+@pytest.mark.parametrize("doc,field", [
+    ({"base": "base.yaml", "axes": {"ring_head.count": [16]}, "colour": "red"}, "colour"),
+    ({"base": "base.yaml", "axes": {"ring_head.count": []}}, "axes.ring_head.count"),
+    ({"base": "base.yaml", "axes": {"camera.no_such_key": [1]}}, "camera"),
+    ({"base": "base.yaml", "axes": {"ring_head.count": [16, -3]}}, "count"),
+    ({"base": "base.yaml", "axes": {"ring_head.count": [16]}, "detectors": ["nope"]}, "detectors"),
+    ({"base": "missing.yaml", "axes": {"ring_head.count": [16]}}, "path"),
+])
+def test_bad_sweep_files_exit_2_before_rendering(tmp_path, capsys, doc, field):
+    write(tmp_path, "base.yaml", BASE)
+    p = write(tmp_path, "bad.yaml", doc)
+    assert S.main([str(p), "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and field in err
+    assert not (tmp_path / "cache" / "datasets").exists() and not (tmp_path / "out").exists()
+    if "ring_head.count" in str(doc.get("axes")) and -3 in doc["axes"]["ring_head.count"]:
+        assert "sweep point 1" in err
