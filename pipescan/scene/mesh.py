@@ -128,35 +128,100 @@ def _ring_positions_straight(p, tol):
     return np.unique(np.clip(np.asarray(s), 0, L))
 
 
-def tube_mesh(solid: Solid, n_around: int, tol: float):
-    """Closed swept tube (vertices, faces) for a ``tube`` solid, outward-facing."""
+def tube_rings(solid: Solid, n_around: int, tol: float):
+    """Frames (K,) and radii (K, n_around) of the rings swept by a ``tube`` solid.
+
+    The first and last rings sit exactly on the solid's end frames, with exactly its end radii, so
+    that a neighbour starting there gets bit-identical vertices (see :func:`_sweeps`).
+    """
     p = solid.params
     theta = 2 * np.pi * np.arange(n_around) / n_around
     f0: Frame = p["frame"]
     if "bend_radius" in p:
         r_max = p["r0"] + p.get("wall", 0.0)
         k = segments_for_tolerance(p["bend_radius"] + r_max, p["angle"], tol / 2, minimum=4)
-        frames = [turn_frame(f0, p["side"], p["bend_radius"], p["angle"] * i / k) for i in range(k + 1)]
+        # The last frame is computed exactly as the layout computes the next segment's start.
+        frames = [turn_frame(f0, p["side"], p["bend_radius"], p["angle"] if i == k else p["angle"] * i / k) for i in range(k + 1)]
         radii = np.full((k + 1, n_around), p["r0"] + p.get("wall", 0.0))
     else:
         s = _ring_positions_straight(p, tol)
         frames = [f0.advance(si) for si in s]
         radii = _radius_profile(p, s, theta)
-    rings = np.stack([_ring(f.o, f.R, radii[i], theta) for i, f in enumerate(frames)])
+        radii[0] = p["r0"] + p.get("wall", 0.0)
+        radii[-1] = p["r1"] + p.get("wall", 0.0)
+    return frames, radii
+
+
+def tube_end_frame(solid: Solid) -> Frame:
+    """The frame where a ``tube`` solid ends (computed as the layout computes it)."""
+    p = solid.params
+    if "bend_radius" in p:
+        return turn_frame(p["frame"], p["side"], p["bend_radius"], p["angle"])
+    return p["frame"].advance(p["length"])
+
+
+def _same_frame(a: Frame, b: Frame, eps: float = 1e-9) -> bool:
+    return bool(np.max(np.abs(a.o - b.o)) < eps and np.max(np.abs(a.R - b.R)) < eps)
+
+
+def tube_links(lay: Layout, solid_idx=None) -> dict:
+    """Which tube solids continue one another: ``{index: (previous index or None, next index or None)}``.
+
+    A tube continues another of the same role when it starts on the frame where the other ends
+    (a chain join, a tee's run through its centre, a stub after its leg, a plug past an open end).
+    Such tubes are swept as one surface (:func:`_sweeps`), so no end cap lies across the bore there.
+    """
+    idx = range(len(lay.solids)) if solid_idx is None else solid_idx
+    tubes = [i for i in idx if lay.solids[i].shape == "tube"]
+    links = {i: [None, None] for i in tubes}
+    open_ends = []  # (role, end frame, solid index) of tubes not yet continued
+    for i in tubes:
+        s = lay.solids[i]
+        f0 = s.params["frame"]
+        for k, (role, fe, j) in enumerate(open_ends):
+            if role == s.role and _same_frame(fe, f0):
+                links[j][1], links[i][0] = i, j
+                del open_ends[k]
+                break
+        open_ends.append((s.role, tube_end_frame(s), i))
+    return {i: tuple(v) for i, v in links.items()}
+
+
+def _band(k0: int, k1: int, n: int) -> np.ndarray:
+    """Triangles between ring ``k0`` and ring ``k1`` (vertex rows of ``n``), outward-facing."""
+    i = np.arange(n)
+    j = (i + 1) % n
+    a, b, c, d = k0 * n + i, k0 * n + j, k1 * n + i, k1 * n + j
+    return np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)])
+
+
+def tube_mesh(solid: Solid, n_around: int, tol: float):
+    """Closed swept tube (vertices, faces) for a single ``tube`` solid, outward-facing."""
+    frames, radii = tube_rings(solid, n_around, tol)
+    V, F, _ = _close_sweep(frames, radii, [0] * (len(frames) - 1), 0, 0, n_around)
+    return V, F
+
+
+def _close_sweep(frames, radii, band_owner, start_owner, end_owner, n_around):
+    """Vertices, faces and per-face owner of a closed sweep through ``frames`` with ring ``radii``.
+
+    ``band_owner[k]`` owns the faces between rings k and k+1; the end caps are fans to the end
+    frames' origins. Consecutive rings on one frame with different radii make a flat step.
+    """
+    theta = 2 * np.pi * np.arange(n_around) / n_around
+    rings = np.stack([_ring(f.o, f.R, radii[k], theta) for k, f in enumerate(frames)])
     K = len(frames)
     V = np.concatenate([rings.reshape(-1, 3), frames[0].o[None], frames[-1].o[None]])
     c0, c1 = K * n_around, K * n_around + 1
     i = np.arange(n_around)
     j = (i + 1) % n_around
-    tris = []
-    for k in range(K - 1):
-        a, b, c, d = k * n_around + i, k * n_around + j, (k + 1) * n_around + i, (k + 1) * n_around + j
-        tris.append(np.stack([a, c, b], 1))
-        tris.append(np.stack([b, c, d], 1))
+    tris = [_band(k, k + 1, n_around) for k in range(K - 1)]
+    owner = [np.full(2 * n_around, band_owner[k]) for k in range(K - 1)]
     tris.append(np.stack([np.full(n_around, c0), i, j], 1))
     last = (K - 1) * n_around
     tris.append(np.stack([np.full(n_around, c1), last + j, last + i], 1))
-    return V, np.concatenate(tris)
+    owner += [np.full(n_around, start_owner), np.full(n_around, end_owner)]
+    return V, np.concatenate(tris), np.concatenate(owner)
 
 
 def crack_slit_box(p: dict):
@@ -231,6 +296,7 @@ def _unpack(man: m3.Manifold, id_map: dict):
     return V, F, source
 
 
+CUT_OVERRUN = 1e-3  # metres: how far the wall's bore runs past a chunk cut (see _sweeps)
 CHUNK_SEGMENTS = 12  # segments per CSG chunk: keeps each boolean small, so building grows linearly
 _CUTTABLE = ("straight", "elbow", "reducer")
 
@@ -306,10 +372,11 @@ def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: in
     cuts = chunk_boundaries(lay, chunk_segments)
     chunk_of_segment = np.searchsorted(np.asarray(cuts, int), np.arange(len(lay.spec.segments)), side="left")
     n_chunks = len(cuts) + 1
+    links = tube_links(lay)
     wall_parts, bore_parts = [], []
     for c in range(n_chunks):
         idx = [i for i, s in enumerate(lay.solids) if chunk_of_segment[s.segment] == c]
-        V, F, src, BV, BF, bsrc = _build_chunk(lay, idx, n_around, tol)
+        V, F, src, BV, BF, bsrc = _build_chunk(lay, idx, n_around, tol, links)
         drop = np.zeros(len(F), bool)
         bdrop = np.zeros(len(BF), bool)
         for k in (c - 1, c):  # the cut planes at this chunk's two ends
@@ -337,19 +404,134 @@ def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: in
     return NetworkMesh(V, F, role, seg, branch, feat, mat, materials, BV, BF, plug, n_around)
 
 
-def _build_chunk(lay: Layout, solid_idx: list, n_around: int, tol: float):
+def _to_manifold_runs(V, F, owner, id_of) -> m3.Manifold:
+    """A manifold whose triangles keep the solid that owns each (one run per owner)."""
+    order = np.argsort(owner, kind="stable")
+    F, owner = F[order], owner[order]
+    keys, starts = np.unique(owner, return_index=True)
+    run_index = np.append(starts, len(F)).astype(np.uint64) * 3
+    mesh = m3.Mesh64(
+        vert_properties=np.ascontiguousarray(V, np.float64),
+        tri_verts=np.ascontiguousarray(F, np.uint64),
+        run_index=np.ascontiguousarray(run_index),
+        run_original_id=np.ascontiguousarray([id_of[int(k)] for k in keys], np.uint32),
+    )
+    man = m3.Manifold(mesh)
+    if man.status() != m3.Error.NoError:
+        raise RuntimeError(f"mesh builder produced an invalid solid: {man.status()}")
+    return man
+
+
+def _chains(lay: Layout, solid_idx: list, links: dict, role: str) -> list:
+    """Runs of linked tube solids of ``role`` within ``solid_idx``, each in sweep order."""
+    inside = set(solid_idx)
+    out = []
+    for i in solid_idx:
+        s = lay.solids[i]
+        if s.shape != "tube" or s.role != role:
+            continue
+        prev = links[i][0]
+        if prev is not None and prev in inside:
+            continue  # not the head of a chain
+        chain = [i]
+        while links[chain[-1]][1] is not None and links[chain[-1]][1] in inside:
+            chain.append(links[chain[-1]][1])
+        out.append(chain)
+    return out
+
+
+def _sweeps(lay: Layout, solid_idx: list, links: dict, role: str, n_around: int, tol: float, extend: float = 0.0, caps=()):
+    """(V, F, owner) of each closed sweep of linked tubes of ``role`` in a chunk.
+
+    Why sweeps: building each tube as its own closed solid and uniting them leaves two end caps
+    touching face to face across the bore at every join. On a join plane that is not aligned with
+    the world axes those caps are only coplanar to round-off, and the union may keep pieces of
+    them (manifold3d 3.5 kept up to half a bore's cross-section; 4.0 happened to remove them):
+    phantom walls inside the bore that the renders, the ray caster and the watertightness check
+    all take as real. A sweep through all linked tubes has no cap at a join, so there is nothing
+    for the union to get wrong. ``extend`` > 0 prolongs a sweep a little past a chunk cut, so that
+    the shell's cap there is crossed by the bore instead of being coplanar with its cap.
+    ``caps``: cap solids (closed ends) that close an outer sweep; they become its last band.
+    """
+    inside = set(solid_idx)
+    out = []
+    cap_left = list(caps)
+    for chain in _chains(lay, solid_idx, links, role):
+        frames, radii, owner = [], [], []
+        for i in chain:
+            fr, rr = tube_rings(lay.solids[i], n_around, tol)
+            if frames:
+                if np.max(np.abs(rr[0] - radii[-1])) < 1e-12:
+                    fr, rr = fr[1:], rr[1:]  # share the ring: the very same vertices
+                else:  # a flat step (coupling ends): owned by the wider side
+                    owner.append(i if rr[0].mean() > radii[-1].mean() else owner[-1] if owner else chain[0])
+                    fr, rr = [frames[-1]] + fr[1:], np.concatenate([rr[:1], rr[1:]])
+                    frames.append(fr[0])
+                    radii.append(rr[0])
+                    fr, rr = fr[1:], rr[1:]
+            owner += [i] * (len(fr) - (0 if frames else 1))
+            frames += list(fr)
+            radii += list(rr)
+        start_owner, end_owner = chain[0], chain[-1]
+        for c in list(cap_left):
+            cp = lay.solids[c].params
+            if _same_frame(cp["frame"], frames[-1]):
+                cap_left.remove(c)
+                rc = np.full(n_around, cp["radius"])
+                if np.max(np.abs(rc - radii[-1])) >= 1e-12:
+                    frames.append(frames[-1])
+                    radii.append(rc)
+                    owner.append(c)
+                frames.append(cp["frame"].advance(cp["length"]))
+                radii.append(rc)
+                owner.append(c)
+                end_owner = c
+                break
+        if extend > 0:
+            first_prev, last_next = links[chain[0]][0], links[chain[-1]][1]
+            if last_next is not None and last_next not in inside:  # cut after this chain
+                frames.append(frames[-1].advance(extend))
+                radii.append(radii[-1])
+                owner.append(chain[-1])
+            if first_prev is not None and first_prev not in inside:  # cut before it
+                frames.insert(0, frames[0].advance(-extend))
+                radii.insert(0, radii[0])
+                owner.insert(0, chain[0])
+        out.append(_close_sweep(frames, np.asarray(radii), owner, start_owner, end_owner, n_around))
+    return out, cap_left
+
+
+def _build_chunk(lay: Layout, solid_idx: list, n_around: int, tol: float, links: dict | None = None):
     """CSG of one chunk: wall (V, F, source solid per face) and bore envelope (same)."""
+    links = tube_links(lay) if links is None else links
+    solid_idx = list(solid_idx)
+    base = m3.Manifold.reserve_ids(len(solid_idx))
+    id_of = {i: base + k for k, i in enumerate(solid_idx)}
+    id_map = {v: k for k, v in id_of.items()}
+    cap_solids = [i for i in solid_idx if lay.solids[i].role == "cap" and lay.solids[i].shape == "cylinder"]
+    outer_sw, caps_left = _sweeps(lay, solid_idx, links, "outer", n_around, tol, caps=cap_solids)
+    bore_sw, _ = _sweeps(lay, solid_idx, links, "bore", n_around, tol)
     groups = {role: [] for role in ROLES}
-    id_map = {}
-    for idx in solid_idx:
-        solid = lay.solids[idx]
-        man = solid_manifold(solid, n_around, tol).as_original()
-        id_map[man.original_id()] = idx
-        groups[solid.role].append(man)
+    for i in solid_idx:
+        solid = lay.solids[i]
+        if solid.shape == "tube" or i in cap_solids and i not in caps_left:
+            continue
+        man = solid_manifold(solid, n_around, tol)
+        groups[solid.role].append(man.as_original())
+        id_map[groups[solid.role][-1].original_id()] = i
+    groups["outer"] = [_to_manifold_runs(*sw, id_of) for sw in outer_sw]
     add = m3.OpType.Add
-    bore = m3.Manifold.batch_boolean(groups["bore"], add)
+    bore = m3.Manifold.batch_boolean([_to_manifold_runs(*sw, id_of) for sw in bore_sw], add)
+    inside = set(solid_idx)
+    cut_here = any(links[i][k] is not None and links[i][k] not in inside for i in solid_idx if lay.solids[i].shape == "tube" for k in (0, 1))
+    if cut_here:
+        # Past a chunk cut the wall's bore runs on a little, so the cut is not a coplanar boolean.
+        ext_sw, _ = _sweeps(lay, solid_idx, links, "bore", n_around, tol, extend=CUT_OVERRUN)
+        bore_cut = m3.Manifold.batch_boolean([_to_manifold_runs(*sw, id_of) for sw in ext_sw], add)
+    else:
+        bore_cut = bore
     shell = m3.Manifold.batch_boolean(groups["outer"] + groups["cap"], add)
-    cut = m3.Manifold.batch_boolean([bore] + groups["slit"], add) if groups["slit"] else bore
+    cut = m3.Manifold.batch_boolean([bore_cut] + groups["slit"], add) if groups["slit"] else bore_cut
     wall = shell - cut
     if groups["obstacle"]:
         wall = m3.Manifold.batch_boolean([wall] + groups["obstacle"], add)
