@@ -138,7 +138,8 @@ def prepare_worktree(path: Path) -> str:
 
 def test_files(target: Target, wt: Path) -> list[str]:
     files: list[str] = []
-    for pattern in (*target.tests, f"tests/test_mutants_{target.name}.py"):
+    # the kill-tests first: they are fast and aimed, and pytest -x stops at the first failure
+    for pattern in (f"tests/test_mutants_{target.name}.py", *target.tests):
         for p in sorted(wt.glob(pattern)):
             rel = str(p.relative_to(wt))
             if rel not in files:
