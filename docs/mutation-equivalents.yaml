@@ -71,3 +71,17 @@
     searchsorted(cdf, u * total, side="right") with u = rng.random() in [0, 1) and total =
     cdf[-1] returns at most len(lo) - 1 unless u * total rounds up to total, which needs u =
     1 - 2**-53 (probability about 1e-16 a draw); the clamp is a guard for that case only.
+
+# ---------------------------------------------------------------- pipescan/tof/beam.py
+- module: pipescan/tof/beam.py
+  operator: core/NumberReplacer
+  line: "np.array([[0.0, 0.0, 1.0]]),"
+  mutated: "np.array([[0.0, 0.0, 2.0]]),"
+  reason: >-
+    The reference vector is only crossed with d and the result normalised: t1 = d x (2 z) /
+    |d x (2 z)| = d x z / |d x z|, so its length does not matter.
+- module: pipescan/tof/beam.py
+  operator: core/NumberReplacer
+  line: "np.array([[1.0, 0.0, 0.0]]),"
+  mutated: "np.array([[ 2.0, 0.0, 0.0]]),"
+  reason: As above (the other reference vector, scaled by 2, gives the same normalised t1).
