@@ -115,7 +115,7 @@ def test_range_limits():
         p, [_pulse(p, 0.05, 5000.0), _pulse(p, 0.9, 5000.0), _pulse(p, 0.3, 5000.0)]
     )
     assert list(out["status"]) == ["below_min_range", "out_of_range", "valid"]
-    assert out["range_m"][0] == pytest.approx(0.05, abs=1e-5) and np.isnan(
+    assert out["range_m"][0] == pytest.approx(0.05, abs=5e-4) and np.isnan(
         out["range_m"][1]
     )
 

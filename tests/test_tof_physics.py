@@ -264,3 +264,22 @@ def test_unit_bias_follows_the_serial_not_the_slot(S):
     np.testing.assert_allclose(ra, rb[::-1], atol=1e-6)  # the two slots differ by float32 only
     assert abs(ra[0] - ra[1]) > 1e-4  # the two units really differ (offset sigma 1.8 mm)
     assert a(_pose_x(-0.5), 4).meta["serials"] == a.serials
+
+
+def test_bounce_direction_samples_are_uniform_in_2d(variant):
+    """The bounce's 2D sample (s2.x, s2.y) = TEA(idx, seed + 1), TEA(idx, seed + 2), as returns.py
+    draws it: uniform on a 32 x 32 grid (chi^2 per degree of freedom 1 +- 0.044 for 1M points; 4.5
+    sigma = 1.2). Mitsuba's default 4 TEA rounds give 3.8 and biased the two-bounce light by ~8 %."""
+    import mitsuba as mi
+
+    from pipescan.tof.returns import TEA_ROUNDS
+
+    n_idx, n_seed = 8255, 128  # a frame's lanes (127 beams x 65 rays) x frames
+    idx = mi.UInt32(np.tile(np.arange(n_idx), n_seed).astype(np.uint32))
+    seeds = np.random.default_rng(1).integers(0, 2**32 - 4, n_seed, dtype=np.uint64)
+    base = mi.UInt32(np.repeat(seeds, n_idx).astype(np.uint32))
+    u = mi.sample_tea_float32(idx, base + 1, TEA_ROUNDS).numpy()
+    v = mi.sample_tea_float32(idx, base + 2, TEA_ROUNDS).numpy()
+    H, _, _ = np.histogram2d(u, v, bins=32, range=[[0, 1], [0, 1]])
+    chi2 = ((H - H.mean()) ** 2 / H.mean()).sum() / (H.size - 1)
+    assert chi2 < 1.2
