@@ -310,6 +310,9 @@ def test_unit_scale_and_offset_are_applied(p):
     )
     assert ex["range_m"][0] == pytest.approx(0.507, abs=1e-12)
     assert list(ex["status"]) == ["valid", "out_of_range"]
+    # exact model: a hit beyond max_range_m is out_of_range with the no-return value (study: 5.0)
+    vr = exact_readout(np.array([4.9, 6.0]), load_preset("vrep-proximity"), np.zeros(2), np.zeros(2))
+    assert list(vr["status"]) == ["valid", "out_of_range"] and list(vr["range_m"]) == [4.9, 5.0]
 
 
 def test_unit_scale_errors_have_the_preset_spread():

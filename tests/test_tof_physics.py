@@ -283,3 +283,19 @@ def test_bounce_direction_samples_are_uniform_in_2d(variant):
     H, _, _ = np.histogram2d(u, v, bins=32, range=[[0, 1], [0, 1]])
     chi2 = ((H - H.mean()) ** 2 / H.mean()).sum() / (H.size - 1)
     assert chi2 < 1.2
+
+
+def test_long_histograms_take_the_sparse_path_with_the_same_bins(S):
+    """Histograms of more than 64 bins go through the sparse pulse product (light-flagged rows
+    only), shorter ones through a dense GEMM: the same light lands in the same bins either way."""
+    sc = S.scene(plate=S.plate([0, 0, 0], [-1, 0, 0], size_m=2.0))
+    ring = RingHead(count=3, radius_m=0.0, tilt_deg=0.1)
+    h = {}
+    for nb in (64, 80):
+        p = load_preset("vl6180x", waveform={"n_bins": nb, "noise": False}, max_bounces=1)
+        tr = ToFSimulator(sc, ring, p).tracer
+        assert (tr._M is None) == (nb > 64)
+        h[nb] = tr.trace(_pose_x(-0.1), 0)["hist"]
+    assert h[64].sum() > 0
+    np.testing.assert_allclose(h[80][:, :64], h[64], rtol=1e-6, atol=1e-6 * h[64].max())
+    assert np.all(h[80][:, 64:] == 0.0)

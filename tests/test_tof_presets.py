@@ -88,6 +88,7 @@ def _bad(section, key, value):
         ("firmware", "min_range_m", 2.0, "firmware.max_range_m"),
         ("firmware", "peak", "loudest", "firmware.peak"),
         ("optics", "pde", 1.5, "optics.pde"),
+        ("waveform", "start_m", 0.1, "waveform.start_m"),  # bins may start before time zero only
         (None, "max_bounces", 0, "max_bounces"),
     ],
 )
