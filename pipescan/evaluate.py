@@ -129,6 +129,18 @@ def visibility(view: DatasetView) -> dict:
     the frame has no such sensor). All rays of a system are cast in one batch."""
     from .visibility import PathIndex, trajectory_reach
 
+    out = {}
+    recorded = True
+    for system in ("camera", "tof"):
+        col = []
+        for f in view.frames:
+            x = f.camera if system == "camera" else f.tof
+            r = None if x is None else x.meta.get("reach")
+            recorded &= x is None or isinstance(r, dict)
+            col.append(r)
+        out[system] = col
+    if recorded:  # written by the renderer (pipescan.visibility), nothing to cast
+        return out
     net, ring = view.network, view.ring
     path = PathIndex.cached(net)
     out = {}

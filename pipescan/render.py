@@ -482,6 +482,35 @@ def _sensor_wavelengths(setup: RunSetup):
     return lam
 
 
+def build_sensors(setup: RunSetup):
+    """The camera renderer and the ToF simulator of a run (None where not configured); the Mitsuba
+    variant must be selected (``backend.select_variant(*setup.backend)``)."""
+    net = setup.network
+    renderer = tof_sim = None
+    if setup.camera is not None:
+        from .camera.render import DotRingRenderer
+        from .scene.export import mitsuba_shapes
+
+        mode = setup.backend[1]
+        shapes = mitsuba_shapes(net, "rgb_laser" if mode == "rgb" else mode, setup.laser.wavelength_nm)
+        renderer = DotRingRenderer(shapes, setup.ring, setup.laser, setup.camera, led=setup.led, **setup.render)
+    if setup.tof is not None:
+        import mitsuba as mi
+
+        from .scene.export import mitsuba_shapes
+        from .tof import ToFSimulator
+
+        def truth(o, d):
+            r = net.raycaster.cast(o, d)
+            return {"true_range_m": r["range_m"], "hit_kind": r["hit_kind"], "incidence_deg": r["incidence_deg"]}
+
+        # Its own scene: the ToF ring needs the geometry and BSDFs, not the camera and emitters.
+        # The walls as the ToF sees them: every material at the ToF laser's wavelength (940 nm for ST).
+        shapes = mitsuba_shapes(net, "mono", setup.tof.optics.wavelength_m * 1e9)
+        tof_sim = ToFSimulator(mi.load_dict({"type": "scene", **shapes}), setup.ring, setup.tof, truth_fn=truth)
+    return renderer, tof_sim
+
+
 def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False, locked=False) -> dict:
     """Render every frame of the trajectory into ``out``; return timing figures.
 
@@ -505,28 +534,7 @@ def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False
     backend.select_variant(*setup.backend)
     net = setup.network
     t0 = time.perf_counter()
-    renderer = tof_sim = None
-    if setup.camera is not None:
-        from .camera.render import DotRingRenderer
-        from .scene.export import mitsuba_shapes
-
-        mode = setup.backend[1]
-        shapes = mitsuba_shapes(net, "rgb_laser" if mode == "rgb" else mode, setup.laser.wavelength_nm)
-        renderer = DotRingRenderer(shapes, setup.ring, setup.laser, setup.camera, led=setup.led, **setup.render)
-    if setup.tof is not None:
-        import mitsuba as mi
-
-        from .scene.export import mitsuba_shapes
-        from .tof import ToFSimulator
-
-        def truth(o, d):
-            r = net.raycaster.cast(o, d)
-            return {"true_range_m": r["range_m"], "hit_kind": r["hit_kind"], "incidence_deg": r["incidence_deg"]}
-
-        # Its own scene: the ToF ring needs the geometry and BSDFs, not the camera and emitters.
-        # The walls as the ToF sees them: every material at the ToF laser's wavelength (940 nm for ST).
-        shapes = mitsuba_shapes(net, "mono", setup.tof.optics.wavelength_m * 1e9)
-        tof_sim = ToFSimulator(mi.load_dict({"type": "scene", **shapes}), setup.ring, setup.tof, truth_fn=truth)
+    renderer, tof_sim = build_sensors(setup)
     t_load = time.perf_counter() - t0
     # Only now, with the whole config validated and the scene loaded, is anything deleted or written.
     out.mkdir(parents=True, exist_ok=True)
@@ -621,6 +629,14 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             frame = tof_sim(T, child_seed(setup.seed, "tof", k))
             write_npz(fdir / f"tof_{k:05d}.npz", **{c: np.asarray(v) for c, v in frame.table.items()})
             meta["tof"] = {kk: v for kk, v in frame.meta.items() if kk != "histogram"}
+        # What each sensor could see: the feature each dot's ray and each ToF beam reaches
+        # (pipescan.visibility), the truth an evaluation scores against.
+        from .visibility import frame_reach
+
+        if renderer is not None:
+            meta["camera"]["reach"] = frame_reach(net, setup.ring, T, "camera")
+        if tof_sim is not None:
+            meta["tof"]["reach"] = frame_reach(net, setup.ring, T, "tof", setup.tof.beam)
         write_json(fdir / f"frame_{k:05d}.json", meta)  # last: a frame is complete once its JSON exists
         times.append(time.perf_counter() - tf)
         if bar is not None:

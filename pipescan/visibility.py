@@ -20,8 +20,10 @@ open_end       it leaves through the open end
 =============  ==========================================================================
 
 Rays: the camera system's laser rays are the ring head's beams (one ray each); a ToF beam is its
-sub-ray cone (:func:`pipescan.tof.beam.beam_geometry`), and it reaches a feature when any of its
-sub-rays does, since its receiver integrates the whole cone. Where the surface point of a ray lies
+emitter's cone, sampled by :data:`REACH_SUB_RAYS` sub-rays of the simulation's own pattern
+(:func:`pipescan.tof.beam.beam_geometry`), and it reaches a feature when any of them does, since
+its receiver integrates the whole lit spot. ``python -m pipescan.render`` records the result per
+frame (``reach`` in each sensor's frame metadata), so an evaluation needs no ray casts. Where the surface point of a ray lies
 along the path is its nearest point on the centreline (sampled every millimetre).
 """
 
@@ -32,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 _PAD_M = 2e-3  # extents along the path are widened this much (tessellation, slit edges)
+REACH_SUB_RAYS = 16  # sub-rays per ToF beam for what it can see
 
 
 @dataclass
@@ -121,9 +124,14 @@ def sensor_rays(ring, T_world_from_robot: np.ndarray, system: str, beam_cfg=None
     T = np.asarray(T_world_from_robot, float)
     R, t = T[:3, :3], T[:3, 3]
     if system == "tof" and beam_cfg is not None:
+        import dataclasses
+
         from .tof.beam import beam_geometry
 
-        g = beam_geometry(ring, beam_cfg)
+        # the emitter cone, sampled by REACH_SUB_RAYS of the same sunflower pattern (the full
+        # 64 of a simulation cost 4x more to cast and place, and reach the same features)
+        cfg = dataclasses.replace(beam_cfg, sub_rays=min(beam_cfg.sub_rays, REACH_SUB_RAYS))
+        g = beam_geometry(ring, cfg)
         o, d, beam = g["origins"], g["dirs"], g["beam"]
     else:
         o, d, beam = ring.origins(), ring.directions(), np.arange(ring.n)
@@ -160,6 +168,6 @@ def trajectory_reach(net, ring, poses, system: str, beam_cfg=None, path: PathInd
         np.minimum.at(per_beam, beam, fb)
         per_beam = np.where(per_beam == np.iinfo(np.int64).max, -1, per_beam)
         wall = kind == "wall"
-        out.append({"beam_feature": per_beam, "features": sorted(set(int(x) for x in per_beam if x >= 0)),
+        out.append({"beam_feature": [int(x) for x in per_beam], "features": sorted(set(int(x) for x in per_beam if x >= 0)),
                     "wall_s_m": float(np.median(s[wall])) if wall.any() else None})
     return out

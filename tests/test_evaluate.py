@@ -102,3 +102,20 @@ def test_bad_inputs_exit_2_and_leave_no_report(datasets, tmp_path, capsys):
         assert "error:" in capsys.readouterr().err
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".rep")]  # no temp folder left
     assert report_main(["compare", str(tmp_path / "nothing"), "--out", str(tmp_path / "c")]) == 2
+
+
+def test_renderer_records_what_each_sensor_could_see(datasets):
+    """The render records each dot's and beam's reached feature; it equals a fresh ray cast."""
+    from pipescan.evaluate import DatasetView
+    from pipescan.visibility import trajectory_reach
+
+    view = DatasetView(datasets / "both")
+    poses = [view.pose(f) for f in view.frames]
+    for system, beam in (("camera", None), ("tof", view.tof_beam)):
+        fresh = trajectory_reach(view.network, view.ring, poses, system, beam)
+        rec = [(f.camera if system == "camera" else f.tof).meta["reach"] for f in view.frames]
+        assert [r["beam_feature"] for r in rec] == [r["beam_feature"] for r in fresh]
+        assert any(r["features"] for r in rec)  # the tee is reached in the last frames
+        tee = next(i for i, ft in enumerate(view.network.features) if ft.kind == "tee")
+        seen = [k for k, r in enumerate(rec) if tee in r["features"]]
+        assert seen and seen == list(range(seen[0], seen[-1] + 1))  # one stretch of frames, as the robot passes
