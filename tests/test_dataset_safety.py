@@ -174,7 +174,10 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
         a, b = _npz(ref / "frames" / f"tof_{k:05d}.npz"), _npz(out / "frames" / f"tof_{k:05d}.npz")
         assert a.keys() == b.keys() and all(np.array_equal(a[c], b[c]) for c in a), k
         ja, jb = (json.loads((d / "frames" / f"frame_{k:05d}.json").read_text()) for d in (ref, out))
-        assert ja == jb, k
+        # The truth bit for bit; of the metadata, only the simulator's diagnostic peak detection
+        # rate may differ, at float32 precision (kernel launches may sum in another order).
+        pa, pb = (j["tof"].pop("detections_per_pulse_max") for j in (ja, jb))
+        assert ja == jb and pa == pytest.approx(pb, rel=1e-6), k
     from pipescan.dataset import load_tables
 
     ta, tb = load_tables(ref), load_tables(out)
