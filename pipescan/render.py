@@ -416,9 +416,11 @@ def frame_complete(setup: RunSetup, fdir: Path, k: int, chash: str) -> bool:
 
 def clear_dataset(out: Path) -> None:
     """Delete everything in a dataset folder but its lock file (see :func:`check_out` for when)."""
-    from .manifest import LOCK
+    from .manifest import LOCK, MANIFEST
 
-    for p in out.iterdir():
+    # The manifest goes last: a clear cut short by a kill still leaves a folder marked as a dataset,
+    # which the next --overwrite may clear.
+    for p in sorted(out.iterdir(), key=lambda p: p.name == MANIFEST):
         if p.name == LOCK:
             continue
         if p.is_dir() and not p.is_symlink():
