@@ -85,3 +85,15 @@
   line: "np.array([[1.0, 0.0, 0.0]]),"
   mutated: "np.array([[ 2.0, 0.0, 0.0]]),"
   reason: As above (the other reference vector, scaled by 2, gives the same normalised t1).
+- module: pipescan/tof/beam.py
+  operator: core/NumberReplacer
+  line: '"dirs": dirs.reshape(-1, 3),'
+  mutated: '"dirs": dirs.reshape(- 2, 3),'
+  reason: numpy's reshape takes any negative size as the one unknown dimension; -2 gives the same (n*S, 3) array as -1.
+- module: pipescan/tof/beam.py
+  operator: core/NumberReplacer
+  line: "if s == 0 or n < 2:"
+  mutated: "if s == 0 or n < 1:"
+  reason: >-
+    For a single sensor (n = 1) the general path gives the same (1, 0) int64 array as the early
+    return: its only pair is itself, which ~eye removes, so m = 0.
