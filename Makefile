@@ -1,12 +1,12 @@
 # pipescan: two commands on a fresh machine with Python 3.11 and make.
-#   make demo   set up .venv and render the default example (the study's course)
+#   make demo   set up .venv, render the quickstart (the study's course) and write its accuracy report
 #   make test   set up .venv and run the test suite
 PYTHON ?= python3.11
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test setup bench accuracy stress clean mutation
+.PHONY: demo study test setup bench accuracy stress clean mutation
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -19,11 +19,16 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m pipescan.scene study_course --out out/demo/scene --chord-tol-mm 0.05
-	$(PY) -m pipescan.render examples/study_course.yaml --out out/demo/render --overwrite
-	$(PY) -m pipescan.contact out/demo/render --out out/demo/contact_sheet.png --max-frames 10
-	$(PY) examples/detect_run.py out/demo/render --calibrate 3
-	@echo "demo: see out/demo/scene/study_course.png (network) and out/demo/contact_sheet.png (frames)"
+	$(PY) -m pipescan.scene study_course --out out/demo/scene --chord-tol-mm 0.1
+	$(PY) -m pipescan.render examples/quickstart.yaml --out out/demo/quickstart --overwrite
+	$(PY) -m pipescan.contact out/demo/quickstart --out out/demo/contact_sheet.png --max-frames 6
+	$(PY) -m pipescan.evaluate out/demo/quickstart --out out/demo/report
+	@echo "demo: see out/demo/report/report.md (accuracy report), out/demo/contact_sheet.png (frames), out/demo/scene/study_course.png (network)"
+
+# the longer example: 28 frames of the study's course at 640 x 480, evaluated (about 1 min here)
+study: $(STAMP)
+	$(PY) -m pipescan.render examples/study_course.yaml --out out/study/render --overwrite
+	$(PY) -m pipescan.evaluate out/study/render --out out/study/report
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -1,29 +1,17 @@
-"""Run the detectors over a rendered run and print their labels next to the ground truth.
+"""A thin example of the Python API: score the four detectors on a rendered run and print, per
+frame, what the camera's rays could see next to each detector's label and the ring's diameter.
 
-    .venv/bin/python examples/detect_run.py out/demo/render [--calibrate 2]
+    .venv/bin/python examples/detect_run.py out/demo/quickstart [--calibrate 2]
 
-The first ``--calibrate`` frames (straight pipe in the study's course) calibrate every detector,
-as the study calibrated its thresholds on a straight run. "truth" is the feature the ring's wall
-hits are in, or the next feature within the look-ahead of the ring.
+For the real thing (report.json, report.md with plots, comparisons) use
+``python -m pipescan.evaluate RUN --out REPORT`` (see docs/evaluation.md).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 
-from pipescan.dataset import load_run
-from pipescan.detect import make_detector
-
-
-def truth_label(frame, look_ahead_m: float) -> str:
-    cur = frame.truth.get("current_feature")
-    if cur:
-        return cur["label"]
-    nxt = frame.truth.get("next_feature")
-    if nxt and frame.truth["distance_to_next_m"] <= look_ahead_m:
-        return nxt["label"] + " (ahead)"
-    return "straight"
+from pipescan.evaluate import DEFAULT_DETECTORS, evaluate
 
 
 def main(argv=None) -> int:
@@ -31,36 +19,24 @@ def main(argv=None) -> int:
     ap.add_argument("run_dir")
     ap.add_argument("--calibrate", type=int, default=2, help="straight frames at the start used to calibrate")
     args = ap.parse_args(argv)
-    frames = load_run(args.run_dir)
-    cal = frames[: args.calibrate]
-    cams = [f for f in frames if f.camera is not None]
-    tofs = [f for f in frames if f.tof is not None]
-    dets = {}
-    if cams:
-        for name in ("ring", "study-pattern"):
-            dets[name] = ("camera", make_detector(name))
-            dets[name][1].calibrate([f.camera for f in cal])
-    if tofs:
-        for name in ("beam-residual", "study-quadrant"):
-            dets[name] = ("tof", make_detector(name))
-            dets[name][1].calibrate([f.tof for f in cal])
-    ring = (cams or tofs)[0]
-    rh = (ring.camera or ring.tof).meta["ring_head"]
-    look = rh.get("radius_m", 0.015)  # the ring meets the wall (R - r0) / tan(alpha) ahead
-    d = frames[0].truth["diameter_m"] / 2
-    look = (d - look) / math.tan(math.radians(rh.get("tilt_deg", 30.0)))
-    print(f"{'frame':>5} {'s_m':>6} {'truth':24s} " + " ".join(f"{n:>16s}" for n in dets) + "   ring D (mm)")
-    for f in frames:
-        row = []
-        diam = ""
-        for name, (kind, det) in dets.items():
-            x = getattr(f, kind)
-            out = det.detect(x)
-            label = out.label + (f"({','.join(out.sides)})" if out.label == "t_junction" and out.sides else "")
-            row.append(f"{label:>16s}")
-            if name == "ring" and out.diameter_mm:
-                diam = f"{out.diameter_mm:7.2f}"
-        print(f"{f.index:5d} {f.s_m:6.2f} {truth_label(f, look):24s} " + " ".join(row) + "   " + diam)
+    report = evaluate([args.run_dir], list(DEFAULT_DETECTORS), calibrate_on=f"0:{args.calibrate}")
+    dets = {name: sec for name, sec in report["detectors"].items() if "frames_detail" in sec}
+    first = next(iter(dets.values()))["frames_detail"]
+    print(f"{'frame':>5} {'s_m':>6} {'truth':16s} " + " ".join(f"{n:>16s}" for n in dets) + "   ring D (mm)")
+    for k, fr in enumerate(first):
+        labels = []
+        for sec in dets.values():
+            d = sec["frames_detail"][k]
+            lab = d["label"] or "no-data"
+            if lab == "t_junction" and d["sides"]:
+                lab += f"({','.join(d['sides'])})"
+            labels.append(f"{lab:>16s}")
+        ring = dets.get("ring", {}).get("frames_detail", [{}] * len(first))[k]
+        diam = f"{ring['diameter_mm']:7.2f}" if ring.get("diameter_mm") else ""
+        print(f"{fr['frame']:5d} {fr['s_m']:6.2f} {fr['truth']:16s} " + " ".join(labels) + "   " + diam)
+    for name, sec in report["detectors"].items():
+        if "error" in sec:
+            print(f"{name}: {sec['error']}")
     return 0
 
 
