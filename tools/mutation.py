@@ -26,8 +26,8 @@ equivalent - incompetent)) and every surviving mutant with its diff.  Survivors 
 as equivalent.  ``--docs`` also prints the table for docs/testing.md.
 
 An interrupted run resumes with ``run --resume`` (pending mutants only).  ``recheck`` runs the
-survivors of existing sessions again against the tests at HEAD (kill-tests that landed since),
-as long as the module itself has not changed.
+survivors and the pending mutants of existing sessions against the tests at HEAD (kill-tests that
+landed since), as long as the module itself has not changed.
 """
 
 from __future__ import annotations
@@ -205,6 +205,29 @@ def init_session(target: Target, wt: Path, db_path: Path, max_mutants: int, seed
     return len(keep), len(chosen)
 
 
+def _exec(cosmic, cfg, db, wt, env, budget_min, target, name) -> None:
+    """``nice -n 10 cosmic-ray exec`` of the pending mutants, stopped after ``budget_min`` minutes."""
+    t0 = time.monotonic()
+    proc = subprocess.Popen(["nice", "-n", "10", cosmic, "exec", str(cfg), str(db)], cwd=wt, env=env)
+    try:
+        proc.wait(timeout=budget_min * 60 if budget_min else None)
+    except subprocess.TimeoutExpired:
+        _log(f"{name}: time budget of {budget_min} min spent, stopping (run --resume goes on)")
+        proc.send_signal(signal.SIGINT)  # cosmic-ray restores the module file on KeyboardInterrupt
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    except KeyboardInterrupt:
+        proc.send_signal(signal.SIGINT)
+        proc.wait()
+        _git("checkout", "--force", "--", target.module, cwd=wt)
+        raise
+    _git("checkout", "--force", "--", target.module, cwd=wt)  # whatever happened: unmutated
+    _log(f"{name}: exec finished in {time.monotonic() - t0:.0f} s")
+
+
 def run(args) -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     wt = Path(args.worktree).resolve()
@@ -236,31 +259,12 @@ def run(args) -> int:
                 "load_average": list(os.getloadavg()),
             }, sort_keys=False))
             _log(f"{name}: baseline {t_base:.1f} s, timeout {timeout:.0f} s, {n_run} of {n_ops} mutants, tests {files}")
-        cfg = OUT / f"{name}.toml"
-        t0 = time.monotonic()
-        proc = subprocess.Popen(["nice", "-n", "10", cosmic, "exec", str(cfg), str(db)], cwd=wt, env=env)
-        try:
-            proc.wait(timeout=args.budget_min * 60 if args.budget_min else None)
-        except subprocess.TimeoutExpired:
-            _log(f"{name}: time budget of {args.budget_min} min spent, stopping (run --resume goes on)")
-            proc.send_signal(signal.SIGINT)  # cosmic-ray restores the module file on KeyboardInterrupt
-            try:
-                proc.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-        except KeyboardInterrupt:
-            proc.send_signal(signal.SIGINT)
-            proc.wait()
-            _git("checkout", "--force", "--", target.module, cwd=wt)
-            raise
-        _git("checkout", "--force", "--", target.module, cwd=wt)  # whatever happened: unmutated
-        _log(f"{name}: exec finished in {time.monotonic() - t0:.0f} s")
+        _exec(cosmic, OUT / f"{name}.toml", db, wt, env, args.budget_min, target, name)
     return 0
 
 
 def recheck(args) -> int:
-    """Run the survivors again against the tests at HEAD (after kill-tests landed)."""
+    """Run the survivors (and the pending mutants) again against the tests at HEAD."""
     import sqlite3
 
     wt = Path(args.worktree).resolve()
@@ -280,16 +284,12 @@ def recheck(args) -> int:
         cmd = test_command(files, target.pytest_args)
         write_config(target, wt, cmd, meta["timeout_s"])
         with sqlite3.connect(db) as con:
-            n = con.execute("DELETE FROM work_results WHERE test_outcome = 'survived'").rowcount
+            n = con.execute("DELETE FROM work_results WHERE UPPER(test_outcome) = 'SURVIVED'").rowcount
         meta.update(tests=files, rechecked=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                     recheck_commit=head)
         meta_path.write_text(yaml.safe_dump(meta, sort_keys=False))
-        _log(f"{name}: {n} survivors again, tests {files}")
-        try:
-            subprocess.run(["nice", "-n", "10", cosmic, "exec", str(OUT / f"{name}.toml"), str(db)],
-                           cwd=wt, env=env, check=False)
-        finally:
-            _git("checkout", "--force", "--", target.module, cwd=wt)
+        _log(f"{name}: {n} survivors again (and any pending), tests {files}")
+        _exec(cosmic, OUT / f"{name}.toml", db, wt, env, args.budget_min, target, name)
     return 0
 
 
@@ -442,6 +442,7 @@ def main(argv=None) -> int:
     p.set_defaults(fn=run)
     c = sub.add_parser("recheck", help="run the survivors again against the tests at HEAD")
     c.add_argument("--modules", help="comma-separated names")
+    c.add_argument("--budget-min", type=float, default=0, help="stop a module after this long (0 = no limit)")
     c.add_argument("--worktree", default=str(Path(tempfile.gettempdir()) / "pipescan-mutation-wt"))
     c.set_defaults(fn=recheck)
     q = sub.add_parser("report", help="write out/mutation/report.md")
