@@ -178,3 +178,14 @@ def test_json_schema_accepts_the_examples_and_refuses_wrong_types():
     for bad in ({"camera": {"fov_x_deg": "ninety"}}, {"camera": 5}, {"colour": "red"}, {"network": 42}):
         with pytest.raises(jsonschema.ValidationError):
             jsonschema.validate({"network": "straight"} | bad, schema)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(field=st.sampled_from(FIELDS), raw=st.one_of(
+    st.text(max_size=16), st.sampled_from(["nan", ".nan", ".inf", "-.inf", "1e-3", "1e400", "[0.1, 0.2]", "{a: 1}",
+                                            "!!python/object:os.system ls", "&a [*a]", "'", "[", "~", "0x10", "1_0"])))
+def test_fuzz_set_strings_give_config_error_or_a_valid_setup(field, raw):
+    try:
+        prepare(apply_overrides(copy.deepcopy(BASE), [f"{field}={raw}"]))
+    except ConfigError:
+        pass
