@@ -250,8 +250,17 @@ def prepare(cfg: dict) -> RunSetup:
         preset = s.pop("preset", "imx477")
         if not isinstance(preset, str) or not preset:
             raise ConfigError("sensor", "preset", preset, "a sensor preset name or the path of a .yaml file")
+        file_values = {}
         if (p := _yaml_file("sensor", "preset", preset)) is not None:
-            read_yaml(p, "sensor preset")  # refuses binary, malformed or oversized files, naming only the path
+            # Read with pipescan's loader (binary, malformed or oversized files refused, naming only the
+            # path; 1e-3 a number); its typed values then replace what the preset loader read.
+            data = read_yaml(p, "sensor preset")
+            if not isinstance(data, dict):
+                raise ConfigError(f"sensor preset file {p}", "document", type(data).__name__, "a mapping")
+            from .camera.sensor import _PRESET_META_KEYS
+
+            file_values = {k: v for k, v in data.items() if k not in _PRESET_META_KEYS}
+            check_fields(SensorConfig, file_values, f"sensor preset file {p}", finite=False)
         if "exposure_s" in s:
             raise ConfigError("sensor", "exposure_s", s["exposure_s"], "not set here: the exposure is camera.exposure_s")
         check_fields(SensorConfig, s, "sensor", finite=False)
@@ -264,7 +273,7 @@ def prepare(cfg: dict) -> RunSetup:
                               f"at most {lim['max_pixels']} pixels (limits.max_pixels; this image would need roughly "
                               f"{gb:.1f} GB of memory: raise the limit in the config's 'limits' section or with "
                               "PIPESCAN_LIMIT_MAX_PIXELS)")
-        sensor = load_sensor_preset(preset, exposure_s=float(cam.get("exposure_s", O.CameraConfig.exposure_s)), **s)
+        sensor = load_sensor_preset(preset, **(file_values | s | {"exposure_s": float(cam.get("exposure_s", O.CameraConfig.exposure_s))}))
         # One pixel for optics and sensor: the image's pixel is the sensor preset's pixel, so the
         # sensor's width follows from its pitch unless the config gives one that agrees.
         width_px = cam.get("width", O.CameraConfig.width)
@@ -293,9 +302,17 @@ def prepare(cfg: dict) -> RunSetup:
         if not isinstance(tp, str) or not tp:
             raise ConfigError("tof", "preset", tp, "a ToF preset name or the path of a .yaml file")
         if (p := _yaml_file("tof", "preset", tp)) is not None:
-            read_yaml(p, "tof preset")  # refuses binary, malformed or oversized files, naming only the path
+            # Read with pipescan's loader (binary, malformed or oversized files refused, naming only the
+            # path; 1e-3 a number) and built from that.
+            from .tof.presets import from_dict as tof_from_dict
+
+            data = read_yaml(p, "tof preset")
+            if isinstance(data, dict):
+                check_fields(ToFPreset, {k: v for k, v in data.items() if k != "preset"}, f"tof preset file {p}", finite=False)
         check_fields(ToFPreset, t, "tof", finite=False)
         try:
+            if p is not None:
+                tp = tof_from_dict(data, where=f"tof preset file {p}")
             setup.tof = load_preset(tp, **t)
         except ConfigError:
             raise

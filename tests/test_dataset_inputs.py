@@ -189,3 +189,17 @@ def test_fuzz_set_strings_give_config_error_or_a_valid_setup(field, raw):
         prepare(apply_overrides(copy.deepcopy(BASE), [f"{field}={raw}"]))
     except ConfigError:
         pass
+
+
+def test_preset_files_are_read_with_1e_minus_3_as_a_number(tmp_path):
+    from pipescan.paths import PRESETS_DIR
+
+    tof = (PRESETS_DIR / "tof" / "vl53l4cd.yaml").read_text().replace("mean_power_W: 4.0e-5", "mean_power_W: 4e-5")
+    cam = (PRESETS_DIR / "camera" / "imx477.yaml").read_text().replace("pixel_pitch_m: 1.55e-6", "pixel_pitch_m: 155e-8")
+    assert "4e-5" in tof and "155e-8" in cam
+    (tmp_path / "tof.yaml").write_text(tof)
+    (tmp_path / "imx477.yaml").write_text(cam)
+    ref = prepare(copy.deepcopy(BASE) | {"tof": {"preset": "vl53l4cd"}})
+    mine = prepare(copy.deepcopy(BASE) | {"tof": {"preset": str(tmp_path / "tof.yaml")},
+                                          "sensor": {"preset": str(tmp_path / "imx477.yaml")}})
+    assert mine.tof.as_dict() == ref.tof.as_dict() and mine.sensor == ref.sensor
