@@ -277,8 +277,13 @@ def run_point(task: dict) -> dict:
     Runs in a worker process (local pool or Ray task). Pure function of the task: the same task gives
     the same result wherever it runs.
     """
+    from .backend import ensure_llvm_path, select_variant
+
+    ensure_llvm_path()  # before Dr.Jit's first import in this worker: never the system LLVM
     threads = task.get("threads")
     if threads:
+        b = task["cfg"].get("backend") or {}
+        select_variant(b.get("variant"), b.get("mode", "rgb"))
         import drjit as dr
 
         dr.set_thread_count(int(threads))
