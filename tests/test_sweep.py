@@ -82,8 +82,10 @@ def test_killed_sweep_resumes_to_the_same_table(grid_run):
     tmp, sw, _t = grid_run
     cache = tmp / "cache_kill"
     args = [sys.executable, "-m", "pipescan.sweep", str(sw), "--out", str(tmp / "killed"), "--cache", str(cache),
-            "--quiet", "--workers", "1"]
-    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+            "--quiet", "--workers", "2"]
+    # as a user starts it: no DRJIT_LIBLLVM_PATH inherited (each spawned worker must set it itself)
+    env = {k: v for k, v in os.environ.items() if k != "DRJIT_LIBLLVM_PATH"}
+    p = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, env=env)
     try:
         deadline = time.time() + 300
         ev = cache / "evaluations"
