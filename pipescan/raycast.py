@@ -49,9 +49,13 @@ class RayCaster:
     mesh : NetworkMesh
     cracks : list of (centre (3,), e_along (3,), e_across (3,), e_radial (3,), half sizes (3,))
         Oriented boxes of the crack slits (from :func:`crack_boxes`), to classify exits.
+    envelope : :class:`pipescan.scene.envelope.Envelope`, optional
+        The analytic bore: where given, a hit on the bore wall reports the smooth surface's
+        normal and incidence rather than the facet's (a facet tilts by up to ``π/n_around``, 0.8°
+        at 0.01 mm on a 100 mm bore; the analytic normal is exact).
     """
 
-    def __init__(self, mesh: NetworkMesh, cracks=()):
+    def __init__(self, mesh: NetworkMesh, cracks=(), envelope=None):
         from .backend import active
 
         active()
@@ -59,6 +63,7 @@ class RayCaster:
 
         self.mesh = mesh
         self.cracks = list(cracks)
+        self.envelope = envelope
         self._mi = mi
         self._wall = mi.load_dict({"type": "scene", "wall": mitsuba_mesh("wall", mesh.vertices, mesh.faces)})
         self._bore = mi.load_dict({"type": "scene", "bore": mitsuba_mesh("bore", mesh.bore_vertices, mesh.bore_faces)})
@@ -85,8 +90,10 @@ class RayCaster:
         -------
         dict with ``range_m`` (inf on no hit), ``hit_kind`` (str, one of HIT_KINDS), ``point`` (n, 3),
         ``normal`` (n, 3, facing the ray), ``incidence_deg`` (angle between the reversed ray and the
-        surface normal, NaN on no hit), ``segment`` (-1 on no hit), ``face`` (-1 on no hit),
-        ``exit_m`` (where the ray leaves the bore envelope).
+        surface normal, NaN on no hit): on the bore wall both from the analytic surface where the
+        caster has the envelope (``smooth_normal`` True), else the facet's; ``normal_facet`` and
+        ``incidence_facet_deg`` (always the facet's), ``segment`` (-1 on no hit), ``face`` (-1 on
+        no hit), ``exit_m`` (where the ray leaves the bore envelope).
         """
         o = np.atleast_2d(np.asarray(origins, float))
         d = np.atleast_2d(np.asarray(directions, float))
@@ -113,12 +120,31 @@ class RayCaster:
         inc[hit] = np.degrees(np.arccos(np.clip(np.abs(cosi[hit]), 0, 1)))
         seg = np.full(len(o), -1)
         seg[hit] = self.mesh.face_segment[face[hit]]
+        point = o + d * np.where(hit, t, np.nan)[:, None]
+        n_s, inc_s = n.copy(), inc.copy()
+        smooth = np.zeros(len(o), bool)
+        if self.envelope is not None:
+            # On the bore wall (not caps, slits, obstacles), the analytic normal from the centreline.
+            on_bore = np.flatnonzero(hit & (self.mesh.face_role[np.maximum(face, 0)] == ROLES.index("bore")))
+            if len(on_bore):
+                _, na, _ = self.envelope.evaluate(point[on_bore], seg[on_bore])
+                good = np.all(np.isfinite(na), axis=1)
+                k = on_bore[good]
+                na = na[good]
+                c = np.einsum("ij,ij->i", -d[k], na)
+                na[c < 0] *= -1
+                n_s[k] = na
+                inc_s[k] = np.degrees(np.arccos(np.clip(np.abs(c), 0, 1)))
+                smooth[k] = True
         return {
             "range_m": t,
             "hit_kind": kind.astype(str),
-            "point": o + d * np.where(hit, t, np.nan)[:, None],
-            "normal": n,
-            "incidence_deg": inc,
+            "point": point,
+            "normal": n_s,
+            "incidence_deg": inc_s,
+            "normal_facet": n,
+            "incidence_facet_deg": inc,
+            "smooth_normal": smooth,
             "segment": seg,
             "face": face,
             "exit_m": t_exit,

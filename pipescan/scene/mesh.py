@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import manifold3d as m3
 import numpy as np
 
+from .envelope import _same_frame, tube_end_frame, tube_links
 from .layout import Frame, Layout, Solid, turn_frame
 
 ROLES = ("bore", "outer", "cap", "slit", "obstacle")
@@ -150,41 +151,6 @@ def tube_rings(solid: Solid, n_around: int, tol: float):
         radii[0] = p["r0"] + p.get("wall", 0.0)
         radii[-1] = p["r1"] + p.get("wall", 0.0)
     return frames, radii
-
-
-def tube_end_frame(solid: Solid) -> Frame:
-    """The frame where a ``tube`` solid ends (computed as the layout computes it)."""
-    p = solid.params
-    if "bend_radius" in p:
-        return turn_frame(p["frame"], p["side"], p["bend_radius"], p["angle"])
-    return p["frame"].advance(p["length"])
-
-
-def _same_frame(a: Frame, b: Frame, eps: float = 1e-9) -> bool:
-    return bool(np.max(np.abs(a.o - b.o)) < eps and np.max(np.abs(a.R - b.R)) < eps)
-
-
-def tube_links(lay: Layout, solid_idx=None) -> dict:
-    """Which tube solids continue one another: ``{index: (previous index or None, next index or None)}``.
-
-    A tube continues another of the same role when it starts on the frame where the other ends
-    (a chain join, a tee's run through its centre, a stub after its leg, a plug past an open end).
-    Such tubes are swept as one surface (:func:`_sweeps`), so no end cap lies across the bore there.
-    """
-    idx = range(len(lay.solids)) if solid_idx is None else solid_idx
-    tubes = [i for i in idx if lay.solids[i].shape == "tube"]
-    links = {i: [None, None] for i in tubes}
-    open_ends = []  # (role, end frame, solid index) of tubes not yet continued
-    for i in tubes:
-        s = lay.solids[i]
-        f0 = s.params["frame"]
-        for k, (role, fe, j) in enumerate(open_ends):
-            if role == s.role and _same_frame(fe, f0):
-                links[j][1], links[i][0] = i, j
-                del open_ends[k]
-                break
-        open_ends.append((s.role, tube_end_frame(s), i))
-    return {i: tuple(v) for i, v in links.items()}
 
 
 def _band(k0: int, k1: int, n: int) -> np.ndarray:
@@ -347,7 +313,7 @@ def _merge_at_cuts(parts, cut_frames, eps: float = 1e-9):
     return V[used], F, [np.concatenate([p[2][k] for p in parts]) for k in range(len(parts[0][2]))]
 
 
-def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: int = CHUNK_SEGMENTS) -> NetworkMesh:
+def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: int = CHUNK_SEGMENTS, check: str = "fast") -> NetworkMesh:
     """Build the wall mesh of a laid-out network.
 
     Parameters
@@ -359,6 +325,9 @@ def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: in
         The CSG runs on chunks of about this many segments, cut at plain tube joins; the chunks'
         meshes are then joined by welding the coincident rings and dropping the faces on the
         cut planes. Booleans on one huge mesh grow faster than linearly; chunks keep it linear.
+    check : ``"fast"`` (default), ``"strict"`` or ``"off"``
+        Check the result against the analytic bore (:func:`pipescan.scene.envelope.check_mesh`):
+        no face inside the bore but obstacles, every bore face on it within the chord tolerance.
     """
     tol = chord_tol_m if chord_tol_m is not None else lay.spec.chord_tol_m
     r_max = max(s.params.get("r0", s.params.get("radius", 0)) + s.params.get("wall", 0) for s in lay.solids if s.role in ("outer", "cap"))
@@ -401,7 +370,12 @@ def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: in
     feat = np.array([-1 if s.feature is None else s.feature for s in src], np.int32)[source]
     mat = np.array([mat_index[s.material] for s in src], np.int16)[source]
     plug = np.array([bool(s.params.get("plug")) for s in src], bool)[bsrc]
-    return NetworkMesh(V, F, role, seg, branch, feat, mat, materials, BV, BF, plug, n_around)
+    mesh = NetworkMesh(V, F, role, seg, branch, feat, mat, materials, BV, BF, plug, n_around)
+    if check != "off":
+        from .envelope import Envelope, check_mesh
+
+        check_mesh(mesh, Envelope(lay), tol, strict=check == "strict")
+    return mesh
 
 
 def _to_manifold_runs(V, F, owner, id_of) -> m3.Manifold:

@@ -52,10 +52,25 @@ class Network:
         return build_mesh(self.layout, self.chord_tol_m)
 
     @cached_property
+    def envelope(self):
+        """The analytic bore (:class:`pipescan.scene.envelope.Envelope`): depth, normal, inside."""
+        from .envelope import Envelope
+
+        return Envelope(self.layout)
+
+    def inside_bore(self, points, margin: float = 0.0) -> np.ndarray:
+        """(n,) bool: whether each point (n, 3), metres, lies inside the bore by more than ``margin``.
+
+        Exact (the analytic envelope, not the tessellation): a point past an open end, behind the
+        entrance, in the wall or out through a crack is outside.
+        """
+        return self.envelope.contains(np.atleast_2d(np.asarray(points, float)), margin)
+
+    @cached_property
     def raycaster(self):
         from ..raycast import RayCaster, crack_boxes
 
-        return RayCaster(self.mesh, crack_boxes(self.layout))
+        return RayCaster(self.mesh, crack_boxes(self.layout), envelope=self.envelope)
 
     def frame_at(self, s: float) -> Frame:
         """Centreline frame at path position ``s`` (clamped to the path)."""
