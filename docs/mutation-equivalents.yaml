@@ -97,3 +97,12 @@
   reason: >-
     For a single sensor (n = 1) the general path gives the same (1, 0) int64 array as the early
     return: its only pair is itself, which ~eye removes, so m = 0.
+
+# ---------------------------------------------------------------- pipescan/camera/lasers.py
+- module: pipescan/camera/lasers.py
+  operator: core/ReplaceBinaryOperator_Add_Sub
+  line: "lam = laser.wavelength_nm + laser.bandwidth_nm * (np.arange(9) + 0.5 - 4.5) / 9"
+  mutated: "lam = laser.wavelength_nm - laser.bandwidth_nm * (np.arange(9) + 0.5 - 4.5) / 9"
+  reason: >-
+    The nine offsets (k - 4) / 9, k = 0..8, are symmetric about 0: subtracting them gives the same
+    wavelengths in reverse order, and the gain is their mean (equal up to summation order, ~1e-16).

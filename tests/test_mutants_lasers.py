@@ -156,3 +156,32 @@ def test_emitter_dicts_by_hand(variant):
         assert e["sampling_weight"] == pytest.approx(9e-3)
     les = led_emitters(led, np.eye(4), "spectral")["led_000"]["intensity"]
     assert (les["wavelength_min"], les["wavelength_max"]) == (400.0, 700.0)
+
+
+def test_configs_are_frozen():
+    import dataclasses
+
+    for cfg, field in ((LaserConfig(), "power_mW"), (LedRingConfig(), "count")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(cfg, field, 2)
+
+
+@pytest.mark.parametrize("lam,bw,channel", [(650.0, 1.0, 0), (650.0, 60.0, 0), (532.0, 2.0, 1), (450.0, 40.0, 2)])
+def test_spectral_band_gain_by_hand(variant, lam, bw, channel):
+    """The band's nine sample wavelengths lam + bw (k + 0.5 - 4.5) / 9, k = 0..8, through the CIE
+    observer to linear sRGB, averaged, times the Y normalisation; the largest channel."""
+    import mitsuba as mi
+
+    from pipescan.camera.lasers import spectral_band_gain
+
+    ls = [lam + bw * (k + 0.5 - 4.5) / 9 for k in range(9)]
+    assert ls[0] == pytest.approx(lam - 4 * bw / 9) and ls[-1] == pytest.approx(lam + 4 * bw / 9)
+    g = np.zeros(3)
+    for x in ls:
+        xyz = mi.cie1931_xyz(mi.Float(np.float32(x)))
+        rgb = mi.xyz_to_srgb(mi.Color3f(xyz))
+        g += np.array([float(np.array(rgb[c])[0]) for c in range(3)]) / 9
+    g *= mi.MI_CIE_Y_NORMALIZATION
+    c, v = spectral_band_gain(LaserConfig(wavelength_nm=lam, bandwidth_nm=bw))
+    assert c == channel == int(np.argmax(np.abs(g)))
+    assert v == pytest.approx(g[c], rel=1e-5)

@@ -129,3 +129,22 @@ def test_slices_by_hand():
     np.testing.assert_array_equal(_slices(np.array([0, 7]), np.array([1, 3])), [0])
     assert _slices(np.array([4, 4]), np.array([4, 2])).shape == (0,)
     np.testing.assert_array_equal(_slices(np.array([3]), np.array([6])), [3, 4, 5])
+
+
+def test_config_bounds_on_both_sides():
+    from pipescan.detect import make_detector
+    from pipescan.errors import ConfigError
+
+    ok = [dict(noise_stride=1), dict(min_range_m=0.0, max_range_m=0.001), dict(peak_window_px=0.01),
+          dict(local_rel=0.0), dict(local_rel=0.999), dict(min_dots=3), dict(channel="red"),
+          dict(channel="gray"), dict(channel="max")]
+    bad = [dict(noise_stride=0), dict(min_range_m=-0.001), dict(min_range_m=0.1, max_range_m=0.1),
+           dict(peak_window_px=0.0), dict(local_rel=-0.01), dict(local_rel=1.0), dict(min_dots=2),
+           dict(channel="blue")]
+    for kw in ok:
+        det = make_detector("ring", **kw)
+        for k, v in kw.items():
+            assert getattr(det.config, k) == v
+    for kw in bad:
+        with pytest.raises(ConfigError):
+            make_detector("ring", **kw)
