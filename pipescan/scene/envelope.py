@@ -49,16 +49,26 @@ def tube_links(lay: Layout, solid_idx=None) -> dict:
     idx = range(len(lay.solids)) if solid_idx is None else solid_idx
     tubes = [i for i in idx if lay.solids[i].shape == "tube"]
     links = {i: [None, None] for i in tubes}
-    open_ends = []  # (role, end frame, solid index) of tubes not yet continued
+    open_ends = {}  # (role, origin on a 1 µm grid) -> [(end frame, solid index)] of tubes not yet continued
+    near = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
     for i in tubes:
         s = lay.solids[i]
         f0 = s.params["frame"]
-        for k, (role, fe, j) in enumerate(open_ends):
-            if role == s.role and _same_frame(fe, f0):
-                links[j][1], links[i][0] = i, j
-                del open_ends[k]
+        key = tuple(np.round(f0.o * 1e6).astype(np.int64))
+        done = False
+        for dk in near:
+            bucket = open_ends.get((s.role, key[0] + dk[0], key[1] + dk[1], key[2] + dk[2]))
+            for k, (fe, j) in enumerate(bucket or ()):
+                if _same_frame(fe, f0):
+                    links[j][1], links[i][0] = i, j
+                    del bucket[k]
+                    done = True
+                    break
+            if done:
                 break
-        open_ends.append((s.role, tube_end_frame(s), i))
+        fe = tube_end_frame(s)
+        ke = tuple(np.round(fe.o * 1e6).astype(np.int64))
+        open_ends.setdefault((s.role, *ke), []).append((fe, i))
     return {i: tuple(v) for i, v in links.items()}
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .collide import check_collisions
 from .layout import Frame, Layout, layout
 from .mesh import NetworkMesh, build_mesh
 from .spec import NetworkSpec, load_spec, parse_spec
@@ -23,6 +24,7 @@ class Network:
     def __init__(self, spec: NetworkSpec, chord_tol_m: float | None = None):
         self.spec = spec
         self.layout: Layout = layout(spec)
+        check_collisions(self.layout)  # a network that runs into itself is refused before building
         self.chord_tol_m = chord_tol_m if chord_tol_m is not None else spec.chord_tol_m
         self._starts = [p.s0 for p in self.layout.pieces]
 
