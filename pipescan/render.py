@@ -356,6 +356,19 @@ def source_revision() -> dict | None:
     return {"commit": head, "modified": bool(dirty)}
 
 
+def _dist_versions(*names) -> dict:
+    """Installed versions of distributions by name (None where one is not installed)."""
+    from importlib import metadata
+
+    out = {}
+    for n in names:
+        try:
+            out[n] = metadata.version(n)
+        except metadata.PackageNotFoundError:
+            out[n] = None
+    return out
+
+
 def run_info(setup: RunSetup) -> dict:
     from . import __version__, backend
 
@@ -376,7 +389,8 @@ def run_info(setup: RunSetup) -> dict:
         "versions": {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
                      "mitsuba": mitsuba.__version__,
                      "drjit": drjit.__version__, "opencv": cv2.__version__, "trimesh": trimesh.__version__,
-                     "manifold3d": getattr(manifold3d, "__version__", "?")},
+                     "manifold3d": getattr(manifold3d, "__version__", None) or _dist_versions("manifold3d")["manifold3d"]} | _dist_versions(
+                         "pyarrow", "PyYAML", "OpenEXR", "scikit-image", "tqdm", "threadpoolctl", "karellen-llvm-core"),
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine()},
         "network": setup.network.summary(),
         "command": sys.argv,
