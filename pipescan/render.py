@@ -397,13 +397,23 @@ def run_info(setup: RunSetup) -> dict:
     }
 
 
+def _file_sha256(path) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except (OSError, TypeError):
+        return None
+
+
 def resolved_config(setup: RunSetup) -> dict:
     """What the config resolved to: every part with its defaults, the presets' values, the network."""
     def d(x):
         return None if x is None else dataclasses.asdict(x)
 
     return {
-        "network": setup.network.summary() | {"chord_tol_m": setup.network.chord_tol_m, "source": setup.network.spec.source},
+        "network": setup.network.summary() | {"chord_tol_m": setup.network.chord_tol_m, "source": setup.network.spec.source,
+                                              "spec_sha256": _file_sha256(setup.network.spec.source)},
         "trajectory": d(setup.trajectory), "ring_head": d(setup.ring), "camera": d(setup.camera),
         "laser": d(setup.laser), "led": d(setup.led), "render": setup.render, "sensor": d(setup.sensor),
         "tof": None if setup.tof is None else setup.tof.as_dict(),
