@@ -106,3 +106,56 @@
   reason: >-
     The nine offsets (k - 4) / 9, k = 0..8, are symmetric about 0: subtracting them gives the same
     wavelengths in reverse order, and the gain is their mean (equal up to summation order, ~1e-16).
+
+# ---------------------------------------------------------------- pipescan/detect/ring.py
+- module: pipescan/detect/ring.py
+  operator: core/ReplaceBinaryOperator_FloorDiv_Div
+  line: "j = i + rng.integers(max(1, m // 6), max(2, m // 2), trials)"
+  mutated: "j = i + rng.integers(max(1, m / 6), max(2, m // 2), trials)"
+  reason: >-
+    numpy's Generator.integers truncates a float low bound to the integer m // 6 and draws the
+    same stream (checked for m = 7, 20, 40, 127 with one seed: identical samples).
+- module: pipescan/detect/ring.py
+  operator: core/AddNot
+  line: "if len(self._geo_cache) > 16:"
+  mutated: "if not len(self._geo_cache) > 16:"
+  reason: >-
+    The geometry cache only saves time: clearing it on every miss instead of past 16 entries
+    rebuilds the same _Geometry from the same inputs, so every output is the same.
+- module: pipescan/detect/ring.py
+  operator: core/ReplaceBreakWithContinue
+  line: "break"
+  mutated: "continue"
+  reason: >-
+    In refine_circle (the only `break` the sample hit): after a Gauss-Newton step under 1e-7 px the
+    remaining (at most two) steps are smaller still (quadratic convergence), so c and r move by
+    under 1e-7 px and the rms residual by less; no output of the detector resolves that.
+- module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  line: "x0, y0 = int(max(0, np.floor(cx - R - 1))), int(max(0, np.floor(cy - R - 1)))"
+  mutated: "x0, y0 = int(max(0, np.floor(cx - R - 0))), int(max(0, np.floor(cy - R - 1)))"
+  reason: >-
+    R is the largest band radius (rho_hi); the column the mutant drops has x < floor(cx - R), so
+    every pixel in it lies farther than R from the centre and no band keeps it (r <= rho_hi).
+- module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  line: "pts = cv2.undistortPoints(pts.reshape(-1, 1, 2), geo.K, geo.dist, P=geo.K).reshape(-1, 2)"
+  mutated: "pts = cv2.undistortPoints(pts.reshape(-1, 1, 2), geo.K, geo.dist, P=geo.K).reshape(- 2, 2)"
+  reason: numpy's reshape takes any negative size as the one unknown dimension; -2 gives the same (m, 2) array.
+- module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  line: "self.has_dist = bool(np.any(dist != 0))"
+  mutated: "self.has_dist = bool(np.any(dist != 1))"
+  reason: >-
+    Equivalent for every lens but one whose five coefficients are all exactly 1: zero distortion
+    then takes the undistortPoints path, which with zero coefficients returns the points
+    unchanged (to ~1e-13 px). Not strictly equivalent; no physical lens tells them apart.
+- module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  line: "grid = np.deg2rad((np.arange(size) + 0.5) / self.LUT_PER_DEG)"
+  mutated: "grid = np.deg2rad((np.arange(size) + -0.5) / self.LUT_PER_DEG)"
+  reason: >-
+    Near-equivalent: the look-up table of the nearest emitter line is sampled 0.05 degrees off,
+    which moves the band boundary only at the midpoints between two lines, half a dot pitch
+    (1.4 degrees for 127 dots) from any dot and outside gate_px of both lines at every radius the
+    bands use; no pixel a dot lights changes band.

@@ -148,3 +148,25 @@ def test_config_bounds_on_both_sides():
     for kw in bad:
         with pytest.raises(ConfigError):
             make_detector("ring", **kw)
+
+
+@pytest.mark.parametrize("seed", [4, 8])
+def test_ransac_alternates_inliers_and_refinement_until_stable(seed):
+    """One noisy minimal sample (seeds 4 and 8 draw triplets whose circle holds only 12 and 35 of
+    the 40 points within the threshold): alternating inlier selection and refinement still ends with
+    every point and the least-squares circle."""
+    c, r = (200.0, 150.0), 60.0
+    a = 0.3 + 2 * np.pi * np.arange(40) / 40
+    rr = r + np.random.default_rng(7).normal(0, 0.4, 40)
+    pts = np.stack([c[0] + rr * np.cos(a), c[1] + rr * np.sin(a)], 1)
+    g = np.random.default_rng(seed)
+    i = g.integers(0, 40, 1)
+    j = i + g.integers(6, 20, 1)
+    k = j + g.integers(6, 20, 1)
+    cen, rad = circle_through(pts[i % 40], pts[j % 40], pts[k % 40])
+    first = np.abs(np.hypot(pts[:, 0] - cen[0, 0], pts[:, 1] - cen[0, 1]) - rad[0]) < 1.2
+    assert first.sum() < 40  # the sample circle alone misses some
+    fc, fr, inl, rms = fit_circle_ransac(pts, np.arange(40), trials=1, thr=1.2, seed=seed)
+    assert inl.all()
+    gc, gr, grms = refine_circle(pts, c, r, iters=20)
+    assert fc == pytest.approx(gc, abs=1e-6) and fr == pytest.approx(gr, abs=1e-6) and rms == pytest.approx(grms, rel=1e-6)
