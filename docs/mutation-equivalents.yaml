@@ -1,7 +1,7 @@
 # Equivalent mutants: surviving cosmic-ray mutants that cannot change any observable behaviour,
 # so no test can kill them.  tools/mutation.py report leaves them out of the score.
 # Each entry is matched on module, operator, the original line and the mutated line (whitespace
-# collapsed), so it survives line moves; if the line is edited, the entry stops matching and the
+# collapsed), and on `function` where given, so it survives line moves; if the line is edited, the entry stops matching and the
 # mutant shows up again as a survivor to be judged anew.  `reason` says why no input tells the
 # mutant from the original.
 
@@ -124,10 +124,11 @@
     rebuilds the same _Geometry from the same inputs, so every output is the same.
 - module: pipescan/detect/ring.py
   operator: core/ReplaceBreakWithContinue
+  function: refine_circle
   line: "break"
   mutated: "continue"
   reason: >-
-    In refine_circle (the only `break` the sample hit): after a Gauss-Newton step under 1e-7 px the
+    After a Gauss-Newton step under 1e-7 px the
     remaining (at most two) steps are smaller still (quadratic convergence), so c and r move by
     under 1e-7 px and the rms residual by less; no output of the detector resolves that.
 - module: pipescan/detect/ring.py
@@ -155,7 +156,7 @@
   line: "grid = np.deg2rad((np.arange(size) + 0.5) / self.LUT_PER_DEG)"
   mutated: "grid = np.deg2rad((np.arange(size) + -0.5) / self.LUT_PER_DEG)"
   reason: >-
-    Near-equivalent: the look-up table of the nearest emitter line is sampled 0.05 degrees off,
-    which moves the band boundary only at the midpoints between two lines, half a dot pitch
-    (1.4 degrees for 127 dots) from any dot and outside gate_px of both lines at every radius the
-    bands use; no pixel a dot lights changes band.
+    Judged, not proven, equivalent: the look-up table of the nearest emitter line is sampled
+    0.05 degrees off, which moves a band boundary only within 0.05 degrees of the midpoint between
+    two adjacent lines, half a dot pitch (1.4 degrees for 127 dots) from both dots; the pixels
+    there lie at the edge of both gates and carry no dot light in any test scene.

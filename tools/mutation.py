@@ -333,8 +333,10 @@ def load_equivalents() -> list[dict]:
     return yaml.safe_load(EQUIVALENTS.read_text()) or []
 
 
-def _is_equivalent(eqs, module, op, before, after):
+def _is_equivalent(eqs, module, op, before, after, function=None):
     for e in eqs:
+        if e.get("function") and e["function"] != function:
+            continue  # an entry may name the function, for lines such as `break` that recur
         if (e["module"] == module and e["operator"] == op
                 and " ".join(e["line"].split()) == " ".join(before.split())
                 and " ".join(e["mutated"].split()) == " ".join(after.split())):
@@ -374,7 +376,7 @@ def collect() -> tuple[list[dict], list[dict]]:
                 elif res.test_outcome == TestOutcome.SURVIVED:
                     m = w.mutations[0]
                     _, before, after = _diff_lines(res.diff)
-                    eq = _is_equivalent(eqs, target.module, m.operator_name, before, after)
+                    eq = _is_equivalent(eqs, target.module, m.operator_name, before, after, m.definition_name)
                     if eq:
                         r["equivalent"] += 1
                     else:
