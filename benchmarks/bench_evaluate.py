@@ -46,7 +46,7 @@ def main(argv=None) -> dict:
         view = E.DatasetView(a.dataset)
         dets = list(E.DEFAULT_DETECTORS)
         vis = E.visibility(view)
-        cal, skip, desc = E.calibration_frames(view, vis, None, 10)
+        cal, skip, desc = E.calibration_frames(view, vis, None, E.MAX_CALIBRATION_FRAMES)
 
         def detectors_alone():
             for name in dets:
@@ -59,7 +59,7 @@ def main(argv=None) -> dict:
 
         def evaluation():
             v = E.visibility(view)
-            c, sk, ds = E.calibration_frames(view, v, None, 10)
+            c, sk, ds = E.calibration_frames(view, v, None, E.MAX_CALIBRATION_FRAMES)
             return {name: E.evaluate_detector(name, view, v, c, sk, ds) for name in dets}
 
         t_det, t_eval = [], []

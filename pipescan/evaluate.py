@@ -10,8 +10,9 @@ Steps
    preset; the network is rebuilt and each system's rays are cast at every frame's pose to find
    the feature each reaches, and the earliest frame each feature is reached in.
 2. Calibration is explicit and recorded: ``--calibrate-on a:b`` (frame indices, Python slice
-   style) or ``--calibrate-on OTHER_DATASET``. By default the first straight stretch: the frames
-   before any ray of any system reaches a feature (at most ``--max-calibration-frames``).
+   style) or ``--calibrate-on OTHER_DATASET``. By default the first frames of the first straight
+   stretch (before any ray of any system reaches a feature), at most ``--max-calibration-frames``
+   (3), so that the rest of the stretch is scored too.
    Calibration frames from the evaluated dataset are not scored. A detector whose calibration
    fails is reported with its error in its own section; the others still run.
 3. Each detector runs on every frame with data (timed: ``frames_per_s``), a
@@ -45,6 +46,7 @@ log = logging.getLogger("pipescan.evaluate")
 
 SYSTEM_OF = {"ring": "camera", "study-pattern": "camera", "beam-residual": "tof", "study-quadrant": "tof", "fusion": "fusion"}
 DEFAULT_DETECTORS = ("ring", "study-pattern", "beam-residual", "study-quadrant")
+MAX_CALIBRATION_FRAMES = 3  # of the first straight stretch; the rest of it is scored
 
 
 def dataset_config(ds: Path) -> dict:
@@ -270,7 +272,7 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
     return section
 
 
-def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = 10) -> dict:
+def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES) -> dict:
     """Evaluate ``detectors`` on one or more datasets (several: seeds of one config)."""
     from .detect import DETECTORS
     from .scoring import repeatability
@@ -345,7 +347,7 @@ def main(argv=None) -> int:
     ap.add_argument("--detector", action="append", default=[], help=f"detector name (repeatable; default {', '.join(DEFAULT_DETECTORS)})")
     ap.add_argument("--out", default=None, help="report folder (default: DATASET/report)")
     ap.add_argument("--calibrate-on", default=None, help="a:b frame indices or a calibration dataset folder")
-    ap.add_argument("--max-calibration-frames", type=int, default=10)
+    ap.add_argument("--max-calibration-frames", type=int, default=MAX_CALIBRATION_FRAMES)
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)

@@ -156,6 +156,10 @@ def load_sweep(path) -> Sweep:
     ev = data.get("evaluate") or {}
     if not isinstance(ev, dict) or set(ev) - {"calibrate_on", "max_calibration_frames"}:
         raise ConfigError(w, "evaluate", ev, "a mapping with calibrate_on and/or max_calibration_frames")
+    from .evaluate import MAX_CALIBRATION_FRAMES
+
+    # the effective options, so that they (not a default that may change) key the evaluation cache
+    ev = {"calibrate_on": ev.get("calibrate_on"), "max_calibration_frames": ev.get("max_calibration_frames", MAX_CALIBRATION_FRAMES)}
     sw = Sweep(base_cfg, str(path), mode, axes, tuple(seeds), tuple(dets), tuple(metrics), ev, workers=data.get("workers"))
     if mode == "minimum-count":
         c = data.get("count")
@@ -315,7 +319,7 @@ def run_point(task: dict) -> dict:
         evaluated = False
     else:
         full = evaluate([ds], list(task["detectors"]), task["evaluate"].get("calibrate_on"),
-                        task["evaluate"].get("max_calibration_frames", 10))
+                        task["evaluate"]["max_calibration_frames"])
         rep = {name: {k: v for k, v in sec.items() if k not in ("frames_detail",)} for name, sec in full["detectors"].items()}
         write_json(ep, rep)
         rep = json.loads(ep.read_text())  # the same JSON round trip as a cached one
