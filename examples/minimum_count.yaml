@@ -7,6 +7,6 @@ mode: minimum-count
 count: {key: ring_head.keep, min: 4, max: 127}
 metric: events.recall        # the fraction of the course's features found as tracker events
 tolerance: 0.0               # as many as the full ring
-seeds: [1, 2]
+seeds: [1]
 detectors: [ring, study-pattern, beam-residual, study-quadrant]
 metrics: [accuracy, events.recall, diameter_error_mm.mean]
