@@ -336,6 +336,9 @@ def prepare(cfg: dict) -> RunSetup:
     if n_frames > lim["max_frames"]:
         raise ConfigError("trajectory", "frames", f"more than {lim['max_frames']}",
                           f"<= {lim['max_frames']} frames (limits.max_frames; set trajectory.max_frames or raise the limit)")
+    from .trajectory import check_placement
+
+    check_placement(net, traj, ring)  # the robot and every emitter inside the bore, at every frame
     setup.backend = (variant, mode)
     return setup
 
@@ -657,9 +660,13 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             meta["camera"] = img["meta"] | {"sensor_preset": setup.sensor.name, "sensor": dataclasses.asdict(setup.sensor),
                                             "render_seed": seed_k, "sensor_seed_key": ["sensor", k]}
             # A rigid camera boom does not follow a bend: say so when the camera has left the bore.
-            back = (T @ renderer.T_robot_from_camera)[:3, 3] - T[:3, 3]
+            # Outside: the camera is not in the bore (behind the open entrance, past an open end,
+            # in or beyond the wall), or a wall lies between it and the robot.
+            cam = (T @ renderer.T_robot_from_camera)[:3, 3]
+            back = cam - T[:3, 3]
             dist = float(np.linalg.norm(back))
-            outside = bool(dist > 0 and net.raycaster.cast(T[:3, 3][None], (back / dist)[None])["range_m"][0] < dist)
+            blocked = dist > 0 and net.raycaster.cast(T[:3, 3][None], (back / dist)[None])["range_m"][0] < dist
+            outside = bool(blocked or not net.inside_bore(cam[None])[0])
             meta["camera"]["camera_outside_pipe"] = outside
             if outside:
                 log.warning("frame %d: the camera (%.3f m behind the ring) is outside the pipe", k, dist)

@@ -148,3 +148,44 @@ def frames(net: Network, cfg: TrajectoryConfig):
         yield k, s, robot_pose(net, s, cfg), ground_truth(net, s)
 
 
+
+
+def check_placement(net: Network, cfg: TrajectoryConfig, ring, max_frames: int | None = None) -> None:
+    """Refuse a trajectory and ring head that put the robot or its emitters outside the bore.
+
+    Checked at every frame's pose with the exact bore (:meth:`Network.inside_bore`): the robot's
+    origin (the path plus ``trajectory.offset_m``) and every emitter of the ring
+    (``ring_head.radius_m`` around it) must lie inside. Raises :class:`ConfigError` naming the
+    field to change, the first frame where it fails and the room there. What only shows while
+    moving (a camera boom that leaves the bore on a bend) is flagged per frame instead.
+    """
+    from .errors import ConfigError
+
+    end = net.length if cfg.end_m is None else min(cfg.end_m, net.length)
+    n = int(math.floor((end - cfg.start_m) / cfg.step_m + 1e-9)) + 1
+    if cfg.max_frames is not None:
+        n = min(n, cfg.max_frames)
+    if max_frames is not None:
+        n = min(n, max_frames)
+    if n <= 0:
+        return
+    s = cfg.start_m + np.arange(n) * cfg.step_m
+    poses = np.stack([robot_pose(net, x, cfg) for x in s])
+    origins = poses[:, :3, 3]
+    em = np.einsum("fij,nj->fni", poses[:, :3, :3], ring.origins()) + origins[:, None, :]
+    ok_o = net.inside_bore(origins, margin=-1e-6)  # touching a closed end is still inside
+    ok_e = net.inside_bore(em.reshape(-1, 3), margin=-1e-6).reshape(n, -1)
+    if ok_o.all() and ok_e.all():
+        return
+    off = float(np.hypot(*cfg.offset_m))
+    if not ok_o.all():
+        k = int(np.flatnonzero(~ok_o)[0])
+        raise ConfigError("trajectory", "offset_m", list(cfg.offset_m),
+                          f"an offset that keeps the robot inside the bore: at frame {k} (s = {s[k]:.3f} m) the robot's origin, "
+                          f"{off * 1000:g} mm off the axis, is outside the {net.bore_at(s[k]) * 1000:g} mm bore")
+    k = int(np.flatnonzero(~ok_e.all(axis=1))[0])
+    bad = int((~ok_e[k]).sum())
+    raise ConfigError("ring_head", "radius_m", ring.radius_m,
+                      f"a ring that fits inside the bore: at frame {k} (s = {s[k]:.3f} m) {bad} of {ring.n} emitters lie outside the "
+                      f"{net.bore_at(s[k]) * 1000:g} mm bore (ring radius {ring.radius_m * 1000:g} mm + trajectory offset "
+                      f"{off * 1000:g} mm must stay below the bore radius {net.bore_at(s[k]) * 500:g} mm)")

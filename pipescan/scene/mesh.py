@@ -275,8 +275,18 @@ def chunk_boundaries(lay: Layout, every: int = CHUNK_SEGMENTS) -> list:
     """
     segs = lay.spec.segments
     cuts, last = [], -1
+
+    def clear_of_couplings(i):
+        # A coupling's outer tube reaches a wall thickness into its neighbours: keep it off the cut.
+        for c, nb in ((i - 1, i), (i + 2, i + 1)):
+            if 0 <= c < len(segs) and segs[c].kind == "coupling":
+                a, b = lay.seg_ranges[nb]
+                if b - a <= 2 * segs[c].wall_m + 1e-6:
+                    return False
+        return True
+
     for i in range(len(segs) - 1):
-        if i - last >= every and segs[i].kind in _CUTTABLE and segs[i + 1].kind in _CUTTABLE:
+        if i - last >= every and segs[i].kind in _CUTTABLE and segs[i + 1].kind in _CUTTABLE and clear_of_couplings(i):
             cuts.append(i)
             last = i
     return cuts
