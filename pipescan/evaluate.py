@@ -66,19 +66,35 @@ def dataset_config(ds: Path) -> dict:
 class DatasetView:
     """One dataset's frames with the geometry needed to score them."""
 
-    def __init__(self, path):
-        from .dataset import load_run
+    def __init__(self, path, allow_incomplete: bool = False):
+        import warnings
+
+        from .dataset import IncompleteRunWarning, MixedRunError, load_run
 
         self.path = Path(path)
         if not self.path.is_dir():
             raise ConfigError("evaluate", "DATASET", str(path), "an existing dataset folder")
         self.config = dataset_config(self.path)
         try:
-            self.frames = load_run(self.path)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", IncompleteRunWarning)
+                self.frames = load_run(self.path)
         except ConfigError:
             raise
+        except MixedRunError as exc:
+            raise ConfigError("evaluate", "DATASET", str(path), f"a dataset of one run ({exc})") from None
         except (OSError, ValueError, KeyError) as exc:
             raise ConfigError("evaluate", "DATASET", str(path), f"a readable dataset ({type(exc).__name__}: {exc})") from None
+        incomplete = [w for w in caught if issubclass(w.category, IncompleteRunWarning)]
+        if incomplete and not allow_incomplete:
+            raise ConfigError("evaluate", "DATASET", str(path), "a complete run: resume it first "
+                              "(python -m pipescan.render CONFIG --out DIR --resume) or pass --allow-incomplete "
+                              f"({incomplete[0].message})")
+        for w in caught:
+            if not issubclass(w.category, IncompleteRunWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        if incomplete:
+            log.warning("%s", incomplete[0].message)
         if not self.frames:
             raise ConfigError("evaluate", "DATASET", str(path), "a dataset with at least one frame")
         self._net = None
@@ -272,7 +288,8 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
     return section
 
 
-def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES) -> dict:
+def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES,
+             allow_incomplete: bool = False) -> dict:
     """Evaluate ``detectors`` on one or more datasets (several: seeds of one config)."""
     from .detect import DETECTORS
     from .scoring import repeatability
@@ -280,7 +297,7 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
     for name in detectors:
         if name not in DETECTORS or name not in SYSTEM_OF:
             raise ConfigError("evaluate", "--detector", name, f"one of {sorted(SYSTEM_OF)}")
-    views = [DatasetView(d) for d in datasets]
+    views = [DatasetView(d, allow_incomplete) for d in datasets]
     t0 = time.perf_counter()
     runs = []
     for view in views:
@@ -349,12 +366,13 @@ def main(argv=None) -> int:
     ap.add_argument("--calibrate-on", default=None, help="a:b frame indices or a calibration dataset folder")
     ap.add_argument("--max-calibration-frames", type=int, default=MAX_CALIBRATION_FRAMES)
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--allow-incomplete", action="store_true", help="score an interrupted run's frames (warns)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     dets = args.detector or list(DEFAULT_DETECTORS)
     out = Path(args.out) if args.out else Path(args.datasets[0]) / "report"
     try:
-        rep = evaluate(args.datasets, dets, args.calibrate_on, args.max_calibration_frames)
+        rep = evaluate(args.datasets, dets, args.calibrate_on, args.max_calibration_frames, args.allow_incomplete)
         write_report(rep, out, plots=not args.no_plots)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

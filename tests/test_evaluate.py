@@ -119,3 +119,28 @@ def test_renderer_records_what_each_sensor_could_see(datasets):
         tee = next(i for i, ft in enumerate(view.network.features) if ft.kind == "tee")
         seen = [k for k, r in enumerate(rec) if tee in r["features"]]
         assert seen and seen == list(range(seen[0], seen[-1] + 1))  # one stretch of frames, as the robot passes
+
+
+def test_incomplete_and_mixed_datasets_are_refused(datasets, tmp_path, capsys):
+    import shutil
+
+    from pipescan.manifest import read_manifest, write_manifest
+
+    inc = tmp_path / "incomplete"
+    shutil.copytree(datasets / "both", inc)
+    (inc / "frames" / "frame_00009.json").unlink()  # as a killed render leaves it
+    m = read_manifest(inc)
+    m.update(status="running", frames_done=9)
+    write_manifest(inc, m)
+    assert evaluate_main([str(inc), "--detector", "beam-residual", "--out", str(tmp_path / "r1")]) == 2
+    assert "resume it first" in capsys.readouterr().err and not (tmp_path / "r1").exists()
+    assert evaluate_main([str(inc), "--detector", "beam-residual", "--allow-incomplete", "--out", str(tmp_path / "r2")]) == 0
+    assert json.loads((tmp_path / "r2" / "report.json").read_text())["detectors"]["beam-residual"]["frames"] == 9
+    mixed = tmp_path / "mixed"
+    shutil.copytree(datasets / "both", mixed)
+    f = mixed / "frames" / "frame_00003.json"
+    meta = json.loads(f.read_text())
+    meta["config_sha256"] = "0" * 64  # a frame of another run
+    f.write_text(json.dumps(meta))
+    assert evaluate_main([str(mixed), "--detector", "beam-residual", "--out", str(tmp_path / "r3")]) == 2
+    assert "one run" in capsys.readouterr().err and not (tmp_path / "r3").exists()
