@@ -17,8 +17,25 @@ number of rings on a bend follow from the chord tolerance: the sagitta of a chor
 on radius ``r`` is ``r (1 - cos(π/n))``. On a bend the chords around and along add, so each gets
 half of ``chord_tol_m``, and the radial error anywhere is at most ``chord_tol_m``.
 
-Every triangle remembers the solid it came from (manifold's original IDs), which gives per-face
-role (bore, outer, cap, slit, obstacle), segment index, leg (chain or branch) and material.
+Every triangle remembers the solid it came from (manifold's original IDs, one run per solid in a
+sweep), which gives per-face role (bore, outer, cap, slit, obstacle), segment index, leg (chain or
+branch) and material.
+
+No surface across the bore at a join (issue 10)
+------------------------------------------------
+Tubes that continue one another (chain joins, a tee's run through its centre, stubs, the plugs
+past open ends, a closed end's cap) are swept as *one* closed surface (:func:`_sweeps`), sharing
+bit-identical rings at the joins. They used to be separate closed tubes united by the CSG, which
+left two end caps touching face to face across the bore at every join. On a join plane not aligned
+with the world axes those caps are coplanar only to round-off, and the union could keep pieces of
+them: manifold3d 3.5 kept up to half of a coupling's cross-section and ~10 % at elbow and reducer
+joins (4.0 happened to remove them). The pieces were real triangles of role ``bore`` lying on the
+envelope too, so renders, the ray caster and the watertightness check all took them for wall.
+With sweeps nothing coplanar is left for the union to decide, on any version. At a chunk cut the
+wall's bore runs on ``CUT_OVERRUN`` past the cut, so the shell's cap there is crossed by the bore
+instead of being coplanar with the bore's cap; no cut is placed where a coupling's outer tube
+reaches over the join. Every build ends with :func:`pipescan.scene.envelope.check_mesh`: no face
+but obstacles inside the analytic bore, every bore face on it within the chord tolerance.
 """
 
 from __future__ import annotations
