@@ -63,7 +63,6 @@ class Target:
 # the slowest geometry cases (10-20 s each on a loaded 2-core machine) left out of the mutant runs;
 # the full suite still runs them
 SCENE_FAST = ("-k", "not no_gaps and not every_example and not 180 and not 90 and not 1000")
-TOF_FAST = ("-k", "not parallax and not pipelined and not one_kernel and not counting_noise")
 
 # The module under mutation, and the fast tests that exercise it.  tests/test_mutants_<name>.py
 # (the tests written to kill survivors) is added automatically when it exists; so is every
@@ -86,8 +85,7 @@ TARGETS = {
         Target("mesh", "pipescan/scene/mesh.py", ("tests/test_scene_features*.py", "tests/test_scene_geometry*.py"),
                SCENE_FAST),
         Target("returns", "pipescan/tof/returns.py",
-               ("tests/test_tof_physics*.py", "tests/test_tof_waveform*.py", "tests/test_tof_geometry*.py"),
-               TOF_FAST),
+               ("tests/test_tof_physics*.py", "tests/test_tof_waveform*.py")),  # test_tof_geometry: 100 s a run
         Target("ring", "pipescan/detect/ring.py", ("tests/test_ring_pipeline*.py", "tests/test_detect_ring*.py")),
     )
 }
