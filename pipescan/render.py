@@ -644,8 +644,14 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             from .camera.optics import apply_psf
             from .camera.sensor import simulate, to_png_array
 
+            from .camera.mounts import camera_extrinsics
+
+            # the camera's true pose draws the image; the detectors get the nominal one
+            T_rc_true, T_rc_nominal = camera_extrinsics(setup.camera, net, s, T, setup.trajectory)
             seed_k = child_int(setup.seed, "render", k)
-            img = renderer.render(T, seed=seed_k)
+            img = renderer.render(T, seed=seed_k, T_robot_from_camera=T_rc_true)
+            img["meta"]["T_robot_from_camera"] = T_rc_nominal
+            img["meta"]["T_robot_from_camera_true"] = T_rc_true
             # In spectral variants Mitsuba's film is sRGB; the renderer converts the laser band back.
             rad = img.get("laser_band_radiance", img["radiance"]) if setup.backend[1] == "spectral" else img["radiance"]
             rad = rad if rad.ndim == 3 else rad[..., None]
@@ -662,10 +668,12 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             # A rigid camera boom does not follow a bend: say so when the camera has left the bore.
             # Outside: the camera is not in the bore (behind the open entrance, past an open end,
             # in or beyond the wall), or a wall lies between it and the robot.
-            cam = (T @ renderer.T_robot_from_camera)[:3, 3]
+            cam = (T @ T_rc_true)[:3, 3]
             back = cam - T[:3, 3]
             dist = float(np.linalg.norm(back))
-            blocked = dist > 0 and net.raycaster.cast(T[:3, 3][None], (back / dist)[None])["range_m"][0] < dist
+            # a rigid boom is a straight line from the robot; a path-following mount bends with the pipe
+            blocked = (setup.camera.mount == "rigid" and dist > 0
+                       and net.raycaster.cast(T[:3, 3][None], (back / dist)[None])["range_m"][0] < dist)
             outside = bool(blocked or not net.inside_bore(cam[None])[0])
             meta["camera"]["camera_outside_pipe"] = outside
             if outside:

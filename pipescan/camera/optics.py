@@ -77,6 +77,15 @@ class CameraConfig:
         Exposure time, seconds (metadata for the sensor model; radiance does not depend on it).
     near_clip_m, far_clip_m : float
         Clip distances, metres.
+    mount : {"rigid", "path"}
+        ``rigid`` (default, the study's): fixed on the robot axis ``distance_behind_ring_m`` behind
+        the ring; ``path``: an articulated robot's camera module on the centreline that distance
+        behind the ring along the path (:mod:`pipescan.camera.mounts`).
+    mount_offset_m : (float, float)
+        Mounting error: the true camera's displacement from its nominal pose, (left, up), metres.
+    mount_tilt_deg : (float, float)
+        Mounting error: the true camera's rotation from its nominal pose, (yaw left, pitch down),
+        degrees. Images are drawn from the true pose; detectors get the nominal one.
     psf_sigma_px : float
         Lens point-spread function as a Gaussian of this sigma, pixels, applied to the image-plane
         irradiance before the sensor (:func:`apply_psf`). It stands for aberrations, diffraction and
@@ -99,6 +108,9 @@ class CameraConfig:
     near_clip_m: float = 1e-3
     far_clip_m: float = 1e3
     psf_sigma_px: float = 0.7
+    mount: str = "rigid"
+    mount_offset_m: tuple = (0.0, 0.0)
+    mount_tilt_deg: tuple = (0.0, 0.0)
 
     def __post_init__(self):
         w = "camera"
@@ -128,6 +140,14 @@ class CameraConfig:
                 "0 < near_clip_m < far_clip_m")
         require(np.isfinite(self.psf_sigma_px) and 0 <= self.psf_sigma_px <= 20, w, "psf_sigma_px", self.psf_sigma_px,
                 "a Gaussian PSF sigma of 0 (ideal lens) to 20 pixels")
+        from .mounts import MOUNTS
+
+        require(self.mount in MOUNTS, w, "mount", self.mount, f"one of {MOUNTS}")
+        for name, lim, unit in (("mount_offset_m", 0.05, "m"), ("mount_tilt_deg", 20.0, "deg")):
+            v = getattr(self, name)
+            require(isinstance(v, (tuple, list)) and len(v) == 2
+                    and all(isinstance(a, (int, float)) and not isinstance(a, bool) and np.isfinite(a) and abs(a) <= lim for a in v),
+                    w, name, v, f"two numbers, each within +-{lim:g} {unit}")
 
     # --- derived geometry -------------------------------------------------------------------
     @property
@@ -162,7 +182,8 @@ class CameraConfig:
 
     def as_dict(self) -> dict:
         d = dict(self.__dict__)
-        d["dist"] = list(self.dist)
+        for k in ("dist", "mount_offset_m", "mount_tilt_deg"):
+            d[k] = list(getattr(self, k))
         return d
 
 

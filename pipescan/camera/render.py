@@ -139,6 +139,7 @@ class DotRingRenderer:
         # Write the pose once through traverse: the loaded transforms are kernel literals, the
         # written ones opaque variables, so this gives frame 0 the kernel every later frame reuses.
         self._pose = pose
+        self._cam_pose = self.T_robot_from_camera
         if write_load_pose:
             self._write_pose(pose)
         self._band_gain = L.spectral_band_gain(self.laser) if self.mode == "spectral" else (0, 1.0)
@@ -149,15 +150,23 @@ class DotRingRenderer:
     def _sensor_to_world(self, T_world_from_robot: np.ndarray) -> np.ndarray:
         return O.mitsuba_camera_to_world(T_world_from_robot @ self.T_robot_from_camera)
 
-    def set_pose(self, T_world_from_robot) -> None:
-        """Move the camera and every emitter to a new robot pose (``params.update``, no reload)."""
-        T = _check_pose(T_world_from_robot)
-        if not np.array_equal(T, self._pose):
-            self._write_pose(T)
+    def set_pose(self, T_world_from_robot, T_robot_from_camera=None) -> None:
+        """Move the camera and every emitter to a new robot pose (``params.update``, no reload).
 
-    def _write_pose(self, T: np.ndarray) -> None:
+        ``T_robot_from_camera`` (4, 4), optional: this frame's camera pose on the robot (a
+        path-following mount or a mounting error, :mod:`pipescan.camera.mounts`); default the
+        configured rigid pose.
+        """
+        T = _check_pose(T_world_from_robot)
+        C = self.T_robot_from_camera if T_robot_from_camera is None else _check_pose(T_robot_from_camera)
+        if not (np.array_equal(T, self._pose) and np.array_equal(C, self._cam_pose)):
+            self._write_pose(T, C)
+
+    def _write_pose(self, T: np.ndarray, C: np.ndarray | None = None) -> None:
         mi, p = self._mi, self.params
-        self._set(f"{SENSOR_KEY}.to_world", mi.ScalarTransform4f(self._sensor_to_world(T).tolist()))
+        C = self.T_robot_from_camera if C is None else C
+        self._set(f"{SENSOR_KEY}.to_world", mi.ScalarTransform4f(O.mitsuba_camera_to_world(T @ C).tolist()))
+        self._cam_pose = C
         for key, M in zip(self._laser_keys, L.laser_transforms(self.ring, T)):
             self._set(key, mi.ScalarTransform4f(M.tolist()))
         if self._led_keys:
@@ -181,13 +190,17 @@ class DotRingRenderer:
             p[key] = value
 
     # --- rendering --------------------------------------------------------------------------
-    def render(self, pose_T_world_from_robot=None, seed: int = 0) -> dict:
+    def render(self, pose_T_world_from_robot=None, seed: int = 0, T_robot_from_camera=None) -> dict:
         """Render one frame.
 
         Parameters
         ----------
         pose_T_world_from_robot : (4, 4) array, optional
             Robot pose; None keeps the current one.
+        T_robot_from_camera : (4, 4) array, optional
+            This frame's true camera pose on the robot (see :meth:`set_pose`); the metadata's
+            ``T_robot_from_camera`` is then this pose too (callers that model a mounting error
+            overwrite it with the nominal one the detectors should use).
         seed : int
             Monte Carlo seed (0 .. 2**32 - 1): the same seed and pose give the same image.
 
@@ -201,8 +214,8 @@ class DotRingRenderer:
                 "an integer in 0 .. 2**32 - 1")
         mi, dr = self._mi, self._dr
         t0 = time.perf_counter()
-        if pose_T_world_from_robot is not None:
-            self.set_pose(pose_T_world_from_robot)
+        if pose_T_world_from_robot is not None or T_robot_from_camera is not None:
+            self.set_pose(self._pose if pose_T_world_from_robot is None else pose_T_world_from_robot, T_robot_from_camera)
         t1 = time.perf_counter()
         if self.track_kernels:
             dr.set_flag(dr.JitFlag.KernelHistory, True)
@@ -236,7 +249,7 @@ class DotRingRenderer:
             "dist": np.asarray(cam.dist, float),
             "width": cam.width,
             "height": cam.height,
-            "T_robot_from_camera": self.T_robot_from_camera.copy(),
+            "T_robot_from_camera": self._cam_pose.copy(),
             "T_world_from_robot": self._pose.copy(),
             "ring_head": self.ring.as_dict(),
             "laser": self.laser.as_dict(),
