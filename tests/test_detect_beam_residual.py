@@ -125,3 +125,14 @@ def test_batch_matches_single(det):
     many = det.detect_batch(frames)
     assert [d.label for d in one] == [d.label for d in many]
     assert np.allclose([d.diameter_mm or 0 for d in one], [d.diameter_mm or 0 for d in many])
+
+
+def test_crack_width_and_dent_depth_are_detection_fields(det):
+    """Sizes in mm as main Detection fields: the crack's extent around the wall (to the beam
+    spacing) and the dent's depth."""
+    crack = det.detect(range_frame(PipeScene(R, "crack", crack_phi_deg=(-10, 10)), RING))
+    spacing_mm = 2 * np.pi * R * 1e3 / RING.n
+    assert crack.label == "crack" and abs(crack.crack_width_mm - np.deg2rad(20) * R * 1e3) <= 2 * spacing_mm
+    dent = det.detect(range_frame(PipeScene(R, "dent", side="up", feature_x_m=0.06, dent_depth_m=0.0015), RING))
+    assert dent.label == "diameter_change" and abs(dent.dent_depth_mm - 1.5) < 0.3
+    assert det.detect(range_frame(PipeScene(R), RING)).dent_depth_mm is None

@@ -181,3 +181,11 @@ def test_dent_depth_is_the_deepest_inward_deviation(cam127):
     assert 1.3 < truth < 1.5
     p = det.detect(fr).details["profile"]
     assert abs(p["dent_depth_mm"] - truth) < 0.15, (p["dent_depth_mm"], truth)
+
+
+def test_dent_depth_is_a_detection_field(cam127):
+    det = make_detector("ring")
+    det.calibrate([cam127.frame(PipeScene(R))[0]])
+    d = det.detect(cam127.frame(PipeScene(R, "dent", side="up", feature_x_m=0.06, dent_depth_m=0.0015))[0])
+    assert d.label == "diameter_change" and d.dent_depth_mm == d.details["profile"]["dent_depth_mm"]
+    assert 1.3 < d.dent_depth_mm < 1.6

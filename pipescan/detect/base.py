@@ -57,6 +57,10 @@ class Detection:
         Angle around the pipe of the feature's centre (0 = right, 90 = up), degrees.
     sides : tuple of str
         For a ``t_junction``: every open side, e.g. ``("right",)``; else ``()`` or ``(side,)``.
+    dent_depth_mm : float or None
+        For a dent (``diameter_change`` with a local inward run): its depth, mm.
+    crack_width_mm : float or None
+        For a ``crack``: its extent around the wall, mm (to the ring's beam or dot spacing).
     details : dict
         Method-specific debugging values (never needed to use the label).
     """
@@ -68,6 +72,8 @@ class Detection:
     side: str | None = None
     angle_deg: float | None = None
     sides: tuple = ()
+    dent_depth_mm: float | None = None
+    crack_width_mm: float | None = None
     details: dict = field(default_factory=dict)
 
     def __post_init__(self):

@@ -304,7 +304,8 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
     if cracks:
         main = max(cracks, key=lambda r: r["n_beams"])
         out.update(label="crack", side=main["side"], angle_deg=main["angle_deg"], sides=(main["side"],), distance_m=look_ahead,
-                   confidence=frac_ok ** 0.25 * (0.5 + 0.5 * min(1.0, main["n_beams"] / (2.0 * min_run))))
+                   confidence=frac_ok ** 0.25 * (0.5 + 0.5 * min(1.0, main["n_beams"] / (2.0 * min_run))),
+                   crack_width_mm=float(np.deg2rad(main["width_deg"]) * diameter_mm / 2))
         return out
     if near:
         main = max(near, key=lambda r: r["max_dev_mm"])
@@ -341,6 +342,10 @@ def to_detection(res: dict, **details):
         d["beam_class"] = res["beam_class"]
         d["residual_mm"] = res["residual_mm"]
     d.update(details)
+    prof = details.get("profile") or {}
+    dent = res.get("dent_depth_mm")
+    if dent is not None and prof.get("dent_depth_mm") is not None:
+        dent = prof["dent_depth_mm"]  # the ring's profile fit is finer than the run's deepest beam
     return Detection(
         res["label"],
         min(max(float(res["confidence"]), 0.0), 1.0),
@@ -349,6 +354,8 @@ def to_detection(res: dict, **details):
         side=res["side"],
         angle_deg=res["angle_deg"],
         sides=res["sides"],
+        dent_depth_mm=None if dent is None else float(dent),
+        crack_width_mm=res.get("crack_width_mm"),
         details=d,
     )
 
