@@ -34,7 +34,7 @@ class RingHead:
     radius_m : float
         Ring radius r0 at the robot head, metres.
     tilt_deg : float
-        Tilt alpha of each beam from the robot axis, degrees, in (0, 90).
+        Tilt alpha of each beam from the robot axis, degrees, in (0, 90]; 90 is a radial beam.
     phase_deg : float
         Angle of slot 0, degrees.
     angles_deg : tuple of float, optional
@@ -62,11 +62,12 @@ class RingHead:
             require(isinstance(self.count, (int, np.integer)) and self.count >= 1, w, "count", self.count, "an integer N >= 1")
         require(np.isfinite(self.radius_m) and self.radius_m >= 0, w, "radius_m", self.radius_m, "a ring radius >= 0 m")
         require(
-            np.isfinite(self.tilt_deg) and 0 < self.tilt_deg < 90,
+            np.isfinite(self.tilt_deg) and 0 < self.tilt_deg <= 90,
             w,
             "tilt_deg",
             self.tilt_deg,
-            "0 < alpha < 90 degrees (at 90 or more the beams never reach the wall ahead)",
+            "0 < alpha <= 90 degrees (90: radial beams, which see the wall beside the ring and nothing "
+            "ahead; past 90 they point backwards, and at 0 along the axis they never meet the wall)",
         )
         require(self.drop_every == 0 or self.drop_every >= 2, w, "drop_every", self.drop_every, "0 (keep all) or k >= 2")
         if self.keep is not None:

@@ -66,12 +66,13 @@ def test_led_and_ring_errors():
     with pytest.raises(ConfigError) as e:
         LedRingConfig(power_mW=-1.0)
     assert e.value.field == "power_mW"
-    with pytest.raises(ConfigError) as e:  # N < 1 and alpha >= 90 are RingHead's
+    with pytest.raises(ConfigError) as e:  # N < 1 and alpha > 90 are RingHead's
         RingHead(count=0)
     assert e.value.field == "count"
     with pytest.raises(ConfigError) as e:
-        RingHead(tilt_deg=90.0)
-    assert e.value.field == "tilt_deg"
+        RingHead(tilt_deg=90.5)
+    assert e.value.field == "tilt_deg" and "radial" in e.value.allowed
+    RingHead(tilt_deg=90.0)  # radial beams are allowed
 
 
 def test_per_dot_powers_must_match_ring():

@@ -80,7 +80,7 @@ def test_render_writes_frames_metadata_and_is_reproducible(tmp_path):
 
 BAD = [
     (["camera.fov_x_deg=180"], "fov_x_deg"),
-    (["ring_head.tilt_deg=90"], "tilt_deg"),
+    (["ring_head.tilt_deg=91"], "tilt_deg"),
     (["ring_head.count=0"], "count"),
     (["camera.exposure_s=-0.01"], "exposure_s"),
     (["sensor.bit_depth=17"], "bit_depth"),

@@ -33,6 +33,15 @@ def test_ideal_matches_analytic_wall_distance(S, bore_mm):
         assert np.allclose(t["incidence_deg"], 60.0, atol=0.5)
 
 
+def test_radial_beams_range_the_wall_beside_the_ring(S):
+    """tilt_deg 90: each beam meets the wall at R - r0, in the ring's plane, at normal incidence."""
+    R = 0.05
+    ring = RingHead(count=24, radius_m=0.015, tilt_deg=90.0)
+    f = simulate_frame(S.scene(pipe=S.cylinder_pipe(R)), ring, np.eye(4), "ideal", seed=0)
+    assert np.max(np.abs(f.table["range_m"] - (R - 0.015))) < 1e-5
+    assert np.allclose(f.table["incidence_deg"], 0.0, atol=0.5)
+
+
 def test_ideal_moved_robot(S):
     """A pose shifts the ring along the axis and rolls it: the analytic range is unchanged."""
     R = 0.05
