@@ -220,8 +220,14 @@ def prepare(cfg: dict) -> RunSetup:
     traj = TrajectoryConfig.from_dict(cfg.get("trajectory") or {})
     if traj.start_m >= net.length:
         raise ConfigError("trajectory", "start_m", traj.start_m, f"< the path length {net.length:.3f} m of {net.name}")
-    check_fields(RingHead, cfg.get("ring_head") or {}, "ring_head")
-    ring = RingHead.from_dict(cfg.get("ring_head") or {})
+    rh = cfg.get("ring_head") or {}
+    check_fields(RingHead, rh, "ring_head")
+    for k in ("count", "drop_every", "keep"):  # before the ring head allocates its emitters
+        if isinstance(rh.get(k), int):
+            _cap("ring_head", k, rh[k], "max_beams", lim)
+    if len(rh.get("angles_deg") or ()) > lim["max_beams"]:
+        raise ConfigError("ring_head", "angles_deg", f"{len(rh['angles_deg'])} angles", f"<= {lim['max_beams']} (limits.max_beams)")
+    ring = RingHead.from_dict(rh)
     _cap("ring_head", "count", ring.count, "max_beams", lim)
     setup = RunSetup(cfg, net, traj, ring, seed)
     camera_parts = ("laser", "led", "render", "sensor")
