@@ -144,3 +144,14 @@ def test_incomplete_and_mixed_datasets_are_refused(datasets, tmp_path, capsys):
     f.write_text(json.dumps(meta))
     assert evaluate_main([str(mixed), "--detector", "beam-residual", "--out", str(tmp_path / "r3")]) == 2
     assert "one run" in capsys.readouterr().err and not (tmp_path / "r3").exists()
+
+
+def test_several_datasets_report_repeatability(datasets, tmp_path):
+    """Datasets of one config (here the same one twice) give the fraction of runs that reproduce
+    the most common event sequence."""
+    out = tmp_path / "rep"
+    assert evaluate_main([str(datasets / "both"), str(datasets / "both"), "--detector", "beam-residual", "--out", str(out)]) == 0
+    r = json.loads((out / "report.json").read_text())
+    rep = r["repeatability"]["beam-residual"]
+    assert rep["runs"] == 2 and rep["fraction"] == 1.0 and rep["sequence"] == r["detectors"]["beam-residual"]["events"]["sequence"]
+    assert "Repeatability" in (out / "report.md").read_text()
