@@ -196,7 +196,7 @@ def _build(lay, tol, chunks):
 def test_random_networks_have_no_stray_walls(variant, spec, chunks):
     from pipescan.raycast import RayCaster, crack_boxes
 
-    tol = 2e-4  # 0.2 mm: coarse, for speed
+    tol = 5e-4  # 0.5 mm: coarse, for speed (a stray wall at 0.9 of a 20 mm bore is 1 mm deep)
     try:
         n = Network.from_dict(spec, chord_tol_m=tol)
     except ConfigError as e:

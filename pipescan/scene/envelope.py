@@ -165,7 +165,8 @@ class _Tube:
                 drds = (self.radius(s + h, th) - self.radius(s - h, th)) / (2 * h)
                 drdt = (self.radius(s, th + h) - self.radius(s, th - h)) / (2 * h)
                 g = e_rho - drds[:, None] * self.t - (drdt / np.where(rho > 0, rho, 1.0))[:, None] * e_th
-                nrm = g / np.linalg.norm(g, axis=1, keepdims=True)
+                gn = np.linalg.norm(g, axis=1, keepdims=True)
+                nrm = g / np.where(gn > 0, gn, 1.0)  # zero on the axis, where only an end plane is near
         for d_end, n_end in ends:
             nearer = d_end < depth
             depth = np.where(nearer, d_end, depth)
