@@ -160,3 +160,21 @@
     0.05 degrees off, which moves a band boundary only within 0.05 degrees of the midpoint between
     two adjacent lines, half a dot pitch (1.4 degrees for 127 dots) from both dots; the pixels
     there lie at the edge of both gates and carry no dot light in any test scene.
+
+# ---------------------------------------------------------------- pipescan/raycast.py
+- module: pipescan/raycast.py
+  operator: core/ReplaceBreakWithContinue
+  function: cast
+  line: "break"
+  mutated: "continue"
+  reason: >-
+    The retry loop breaks when no ray is inconsistent; with `continue` the remaining (at most
+    three) passes find the same empty set and do nothing, so the result is the same.
+- module: pipescan/raycast.py
+  operator: core/ReplaceBinaryOperator_Add_Sub
+  line: "t2, f2, e2, k2, ok2 = self._classify(o[bad] + nudge, d[bad])"
+  mutated: "t2, f2, e2, k2, ok2 = self._classify(o[bad] - nudge, d[bad])"
+  reason: >-
+    The nudge is a seeded random 0.1 um offset perpendicular to the ray, only to step off a shared
+    triangle edge; its mirror image is an equally random offset of the same length, and the ranges
+    it gives differ by under 1e-7 m, below the caster's float32 resolution.
