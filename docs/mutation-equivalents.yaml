@@ -176,5 +176,6 @@
   mutated: "t2, f2, e2, k2, ok2 = self._classify(o[bad] - nudge, d[bad])"
   reason: >-
     The nudge is a seeded random 0.1 um offset perpendicular to the ray, only to step off a shared
-    triangle edge; its mirror image is an equally random offset of the same length, and the ranges
-    it gives differ by under 1e-7 m, below the caster's float32 resolution.
+    triangle edge; its mirror image is an equally random offset of the same length. Judged, not
+    proven, equivalent: the two give ranges that differ by about 1e-7 m times the wall's slope
+    across the ray, below the 1e-5 m the tests and the docs claim.
