@@ -211,10 +211,14 @@ class Envelope:
             groups = [(np.arange(len(P)), self.tubes)]
         else:
             segments = np.asarray(segments)
+            order = np.argsort(segments, kind="stable")
+            keys, starts = np.unique(segments[order], return_index=True)
+            by_seg = {}
+            for tb in self.tubes:
+                by_seg.setdefault(tb.segment, []).append(tb)
             groups = []
-            for sg in np.unique(segments):
-                idx = np.flatnonzero(segments == sg)
-                groups.append((idx, [tb for tb in self.tubes if abs(tb.segment - sg) <= 1]))
+            for sg, idx in zip(keys, np.split(order, starts[1:])):
+                groups.append((idx, [tb for k in (sg - 1, sg, sg + 1) for tb in by_seg.get(int(k), ())]))
         for idx, tubes in groups:
             Q = P[idx]
             for tb, m in self._select(Q, tubes):
