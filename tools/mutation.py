@@ -218,8 +218,12 @@ def _exec(cosmic, cfg, db, wt, env, budget_min, target, name) -> None:
             proc.kill()
             proc.wait()
     except KeyboardInterrupt:
-        proc.send_signal(signal.SIGINT)
-        proc.wait()
+        proc.send_signal(signal.SIGINT)  # cosmic-ray stops after the running mutant's tests
+        try:
+            proc.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
         _git("checkout", "--force", "--", target.module, cwd=wt)
         raise
     _git("checkout", "--force", "--", target.module, cwd=wt)  # whatever happened: unmutated
