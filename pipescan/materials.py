@@ -76,7 +76,6 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-import yaml
 
 from pipescan.errors import ConfigError, require
 from pipescan.paths import materials_dir
@@ -326,10 +325,9 @@ def load_material(name: str, root: Path | str | None = None) -> Material:
         raise ConfigError("materials", "name", name, f"one of {names} (files in {root})")
     path = root / f"{name}.yaml"
     where = f"material file {path}"
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(where, "<file>", str(exc).splitlines()[0], "valid YAML") from exc
+    from .config import read_yaml
+
+    doc = read_yaml(path, "material")  # 1e-3 is a number; errors name the file, never its text
     require(isinstance(doc, dict), where, "<file>", type(doc).__name__, f"a mapping with keys {_TOP_KEYS}")
     _check_keys(doc, _TOP_KEYS, _TOP_KEYS, where, "")
     require(doc["name"] == name, where, "name", doc["name"], f"{name!r} (the file name)")

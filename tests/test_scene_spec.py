@@ -130,3 +130,19 @@ def test_cli_builds_exports_and_draws(tmp_path):
     import trimesh
 
     assert trimesh.load(out / "tee_right.glb", force="mesh").is_watertight
+
+
+def test_spec_files_read_1e_minus_2_as_a_number(tmp_path):
+    """YAML 1.1 reads 1e-2 as a string; every pipescan file loader reads it as the number."""
+    from pipescan.camera.sensor import load_sensor_preset
+    from pipescan.scene.spec import load_spec
+
+    p = tmp_path / "s.yaml"
+    p.write_text("name: s\nchord_tol_mm: 1e-2\nsegments:\n  - {kind: straight, length_mm: 1e3}\n")
+    spec = load_spec(p)
+    assert spec.chord_tol_m == pytest.approx(1e-5) and spec.segments[0].params["length"] == pytest.approx(1.0)
+    cam = tmp_path / "cam.yaml"
+    from pipescan.camera.sensor import CAMERA_PRESETS_DIR
+
+    cam.write_text((CAMERA_PRESETS_DIR / "imx477.yaml").read_text().replace("dark_current_e_per_s: 5.0", "dark_current_e_per_s: 1e1"))
+    assert load_sensor_preset(str(cam)).dark_current_e_per_s == pytest.approx(10.0)

@@ -230,7 +230,6 @@ def load_sensor_preset(name_or_path, **overrides) -> SensorConfig:
     ConfigError
         Unknown preset (lists the available ones), unknown key, or an invalid value.
     """
-    import yaml
 
     text = str(name_or_path)
     path = Path(text)
@@ -239,7 +238,9 @@ def load_sensor_preset(name_or_path, **overrides) -> SensorConfig:
         require(path.is_file(), "camera preset", "name", text,
                 f"one of {', '.join(available_sensor_presets())} or a path to a YAML file")
     require(path.is_file(), "camera preset", "path", text, "an existing YAML file")
-    data = yaml.safe_load(path.read_text()) or {}
+    from ..config import read_yaml
+
+    data = read_yaml(path, "camera preset") or {}  # 1e-3 is a number; errors name the file only
     require(isinstance(data, dict), str(path), "<file>", type(data).__name__, "a mapping")
     fields = [f.name for f in dataclasses.fields(SensorConfig)]
     values = {k: v for k, v in data.items() if k not in _PRESET_META_KEYS}

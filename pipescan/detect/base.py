@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from ..errors import ConfigError, require
 from ..frames import CameraFrame, RangeFrame
@@ -103,8 +102,9 @@ def load_preset(name: str) -> dict:
     if not path.is_file():
         avail = sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
         raise ConfigError("detector presets", "preset", name, f"one of {avail}")
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
+    from ..config import read_yaml
+
+    data = read_yaml(path, "detector preset") or {}
     require(isinstance(data, dict), str(path), "<top level>", type(data).__name__, "a mapping of parameters")
     return data
 

@@ -32,7 +32,6 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
 from ..errors import ConfigError, require
 
@@ -369,9 +368,8 @@ def load_spec(path) -> NetworkSpec:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("spec", "path", str(path), "an existing YAML file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(str(path), "yaml", str(exc).splitlines()[0], "valid YAML") from None
+    from ..config import read_yaml
+
+    data = read_yaml(path, "spec")  # 1e-3 is a number; errors name the file, never its text
     require(isinstance(data, dict), str(path), "document", type(data).__name__, "a mapping at the top level")
     return parse_spec(data, source=str(path))

@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
 
 from ..errors import ConfigError, require
 from ..paths import PRESETS_DIR
@@ -511,7 +510,8 @@ def load_preset(name_or_path, **overrides) -> ToFPreset:
                 )
         if not path.is_file():
             raise ConfigError("tof", "preset", s, "an existing preset YAML file")
-        with open(path) as fh:
-            d = yaml.safe_load(fh)
+        from ..config import read_yaml
+
+        d = read_yaml(path, "tof preset")  # 1e-3 is a number; errors name the file, never its text
         preset = from_dict(d, where=f"tof preset file {path}")
     return preset.replace(**overrides) if overrides else preset
