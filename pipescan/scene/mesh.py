@@ -357,7 +357,9 @@ def build_mesh(lay: Layout, chord_tol_m: float | None = None, chunk_segments: in
         no face inside the bore but obstacles, every bore face on it within the chord tolerance.
     """
     tol = chord_tol_m if chord_tol_m is not None else lay.spec.chord_tol_m
-    r_max = max(s.params.get("r0", s.params.get("radius", 0)) + s.params.get("wall", 0) for s in lay.solids if s.role in ("outer", "cap"))
+    # The widest radius anywhere (a widening reducer's far end too) sets the ring count.
+    r_max = max(max(s.params.get("r0", s.params.get("radius", 0)), s.params.get("r1", 0)) + s.params.get("wall", 0)
+                for s in lay.solids if s.role in ("outer", "cap"))
     for s in lay.solids:
         for ft in s.params.get("deform") or ():
             if ft.kind == "ovality":
