@@ -3,7 +3,9 @@
 Run by hand: ``python benchmarks/bench_scene.py [--tol-mm 0.01] [--sizes 10,100,1000]``.
 The networks zig-zag (straight, elbow left, straight, elbow right, with a tee every 10 segments)
 so they never cross themselves. Reports seconds, triangles and seconds per segment, and the
-growth exponent between sizes (1.0 = linear).
+growth exponent between sizes (1.0 = linear). Layout includes the self-intersection check
+(:mod:`pipescan.scene.collide`); mesh includes the check against the analytic bore. A two-segment
+network is built first, untimed, so that imports do not count against the smallest size.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ def main():
     sizes = [int(s) for s in args.sizes.split(",")]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; chord tol {args.tol_mm} mm")
     rows = []
+    Network.from_dict(zigzag(2), chord_tol_m=args.tol_mm / 1000).mesh  # warm-up: imports, not timed
     for n in sizes:
         t0 = time.perf_counter()
         net = Network.from_dict(zigzag(n), chord_tol_m=args.tol_mm / 1000)
