@@ -95,7 +95,7 @@ def test_signal_window_is_plus_minus_one_bin_when_two_sigma_is_under_one_bin():
     p = _preset(threshold_sigma=1.0, peak="strongest")
     row = np.zeros(N_BINS)
     row[30:33] = [10.0, 100.0, 10.0]
-    row[28], row[34] = 3.0, 3.0  # outside +-1 bin: not signal
+    row[29], row[33] = 3.0, 3.0  # +-2 bins from the peak: outside the +-1 bin window, not signal
     out = _read(p, row, 0.32)
     assert out["status"][0] == "valid"
     t_int, scale = p.optics.integration_time_s, p.firmware.signal_scale
@@ -199,3 +199,16 @@ def test_exact_readout_by_hand():
     np.testing.assert_array_equal(out["signal"], [1.0, 1.0, 0.0, 0.0, 1.0])
     np.testing.assert_array_equal(out["ambient"], np.zeros(5))
     np.testing.assert_array_equal(out["sigma_m"], np.zeros(5))
+
+
+def test_parabolic_vertex_at_the_first_bin_takes_the_missing_neighbour_as_zero():
+    s = 0.32
+    p = _preset(threshold_sigma=1.0, interpolation="parabolic")
+    row = np.zeros(N_BINS)
+    row[0], row[1] = 100.0, 30.0
+    y = _hand_filter(row, s)
+    ym, y0, yp = 0.0, y[0], y[1]  # bin -1 does not exist: 0
+    delta = 0.5 * (ym - yp) / (ym - 2 * y0 + yp)
+    out = _read(p, row, s)
+    assert out["status"][0] in ("valid", "below_min_range")
+    assert out["range_m"][0] == pytest.approx((0 + delta + 0.5) * p.waveform.bin_m, rel=1e-9)
