@@ -189,3 +189,22 @@ def test_dent_depth_is_a_detection_field(cam127):
     d = det.detect(cam127.frame(PipeScene(R, "dent", side="up", feature_x_m=0.06, dent_depth_m=0.0015))[0])
     assert d.label == "diameter_change" and d.dent_depth_mm == d.details["profile"]["dent_depth_mm"]
     assert 1.3 < d.dent_depth_mm < 1.6
+
+
+def test_dots_outside_the_image_are_not_openings():
+    """A camera close behind the ring with a narrow field of view sees only part of the ring: the
+    dots whose wall point falls outside the image say nothing (they are not missing returns), so a
+    straight pipe reads straight and a tee still reads as a tee."""
+    from pipescan.detect.synthetic import CameraSetup, SyntheticCamera
+
+    cam = SyntheticCamera(ring=RingHead(count=127, radius_m=0.015, tilt_deg=30.0),
+                          setup=CameraSetup(width=320, height=240, fov_x_deg=60.0, distance_m=0.05))
+    straight = PipeScene(R)
+    fr, tr = cam.frame(straight)
+    assert 0 < (~tr["visible"] | ~np.isfinite(tr["uv"]).all(axis=1) |
+                (tr["uv"][:, 1] < 0) | (tr["uv"][:, 1] > 239)).sum() < 127  # some dots are out of view
+    det = make_detector("ring")
+    det.calibrate([fr])
+    assert det.detect(fr).label == "straight"
+    tee = det.detect(cam.frame(PipeScene(R, "tee", sides=("right",), feature_x_m=0.06))[0])
+    assert tee.label == "t_junction" and "right" in tee.sides

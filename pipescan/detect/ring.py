@@ -54,6 +54,7 @@ import numpy as np
 from ..errors import ConfigError
 from .base import Detector, as_gray_float, unknown, validate_camera_frame
 from .sectors import (
+    IGNORE,
     MISSING,
     OK,
     VALID,
@@ -239,6 +240,7 @@ class _Geometry:
 
     def __init__(self, K, dist, T, ring, width, height, cfg):
         self.K, self.dist, self.T, self.ring = K, dist, T, ring
+        self.width, self.height = int(width), int(height)
         self.Kinv = np.linalg.inv(K)
         self.R, self.C = T[:3, :3], T[:3, 3]
         self.has_dist = bool(np.any(dist != 0))
@@ -315,6 +317,18 @@ class _Geometry:
         self.band_emitters = np.flatnonzero(self.band_count)  # emitters with a band in the image
         self.band_starts = np.searchsorted(e, self.band_emitters)
         self.band_end = np.searchsorted(e, self.band_emitters, side="right")
+
+    def in_image(self, t: float, margin_px: float = 1.0) -> np.ndarray:
+        """(n,) bool: whether each emitter's dot at range ``t`` along its laser ray is in the image
+        (in front of the camera, ``margin_px`` inside the borders)."""
+        P = self.o + float(t) * self.l
+        front = (P - self.C) @ self.R[:, 2] > 1e-9
+        ok = np.zeros(len(P), bool)
+        if front.any():
+            q = self.project(P[front])
+            ok[front] = ((q[:, 0] >= margin_px) & (q[:, 0] <= self.width - 1 - margin_px)
+                         & (q[:, 1] >= margin_px) & (q[:, 1] <= self.height - 1 - margin_px))
+        return ok
 
     def project(self, P):
         """Raw (distorted) pixel coordinates of robot-frame points (m, 3) in front of the camera."""
@@ -488,6 +502,19 @@ class RingDetector(Detector):
         out.update(range_m=rng, wall_points=wall, gap_m=gaps)
         return out
 
+    def _codes(self, m) -> np.ndarray:
+        """Per-dot input codes: a triangulated dot is VALID; a dot not found is MISSING (light that
+        went through an opening), unless where the wall would put it lies outside the image: then
+        it says nothing (IGNORE). A camera close behind the ring with a narrow field of view, or a
+        tilted one, does not see every dot, and those are not openings."""
+        t = m["range_m"]
+        found = np.isfinite(t)
+        code = np.where(found, VALID, MISSING).astype(np.int8)
+        if found.any() and not found.all():
+            unseen = ~m["geometry"].in_image(float(np.median(t[found])))
+            code[~found & unseen] = IGNORE
+        return code
+
     def detect(self, frame):
         m = self.measure(frame)
         cfg = self.config
@@ -496,7 +523,7 @@ class RingDetector(Detector):
             det = unknown(f"only {m['n_dots']} dots found (min_dots = {cfg.min_dots})", method=self.name, n_dots=m["n_dots"], **m["stats"])
             self.say("Decision Making Required")
             return det
-        code = np.where(np.isfinite(m["range_m"]), VALID, MISSING).astype(np.int8)
+        code = self._codes(m)
         res = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, cfg, cfg.nominal_diameter_mm, order=m["geometry"].phi_order)
         extra = {"method": self.name, "n_dots": m["n_dots"], "circle": m.get("circle"), "ellipse": m.get("ellipse"), "range_m": m["range_m"], **m["stats"]}
         if "beam_class" in res:
@@ -542,7 +569,7 @@ class RingDetector(Detector):
             if m["n_dots"] < self.config.min_dots:
                 raise ConfigError("ring calibrate", "frames", f"{m['n_dots']} dots", "straight-pipe frames with visible dots")
             ring = m["geometry"].ring
-            code = np.where(np.isfinite(m["range_m"]), VALID, MISSING).astype(np.int8)
+            code = self._codes(m)
             r = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, self.config, None)
             if r["diameter_mm"] is None:
                 raise ConfigError("ring calibrate", "frames", r.get("reason"), "straight-pipe frames")
