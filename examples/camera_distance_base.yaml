@@ -5,13 +5,13 @@ chord_tol_mm: 0.1
 seed: 1
 trajectory:
   start_m: 2.3              # 0.2 m past the largest camera distance's need, 0.75 m before the first tee
-  end_m: 4.75               # up to the bend: a rigid 0.15 m+ boom cannot follow it
+  end_m: 4.95               # into the bend's first 0.15 m (a rigid boom leaves the bore further in)
   spacing_m: 0.05
 ring_head: {count: 127, radius_m: 0.015, tilt_deg: 30}
 camera:
   distance_behind_ring_m: 0.15
   fov_x_deg: 60
-  width: 320
-  height: 240
+  width: 640
+  height: 480
 render: {spp: 2, max_depth: 6}
 sensor: {preset: imx477}
