@@ -303,13 +303,28 @@ def list_materials(root: Path | str | None = None) -> list[str]:
     return sorted(p.stem for p in root.glob("*.yaml"))
 
 
+def is_material_path(name) -> bool:
+    """Whether a material reference is a file path (``my/polished.yaml``) rather than a name."""
+    return isinstance(name, str) and name.endswith((".yaml", ".yml"))
+
+
+def material_id(name: str) -> str:
+    """A file- and Mitsuba-id-safe label for a material reference: the name itself, or for a
+    path its stem and a short hash of the path (two files of one stem stay apart)."""
+    if not is_material_path(name):
+        return name
+    import hashlib
+
+    return f"{Path(name).stem}-{hashlib.sha256(str(Path(name)).encode()).hexdigest()[:8]}"
+
+
 def load_material(name: str, root: Path | str | None = None) -> Material:
     """Read and validate ``<root>/<name>.yaml``.
 
     Parameters
     ----------
     name : str
-        Material name, e.g. ``"rusted_steel"``.
+        Material name, e.g. ``"rusted_steel"``, or the path of a material file (``*.yaml``).
     root : path, optional
         Folder of material files; default :func:`pipescan.paths.materials_dir`
         (``$PIPESCAN_DATA/materials`` when that variable is set).
@@ -319,11 +334,17 @@ def load_material(name: str, root: Path | str | None = None) -> Material:
     pipescan.errors.ConfigError
         Unknown name, unreadable file, unknown or missing keys, or a value out of range.
     """
-    root = Path(root) if root is not None else materials_dir()
-    names = list_materials(root)
-    if not isinstance(name, str) or name not in names:
-        raise ConfigError("materials", "name", name, f"one of {names} (files in {root})")
-    path = root / f"{name}.yaml"
+    if is_material_path(name):  # a material file named by path (a spec's own material)
+        path = Path(name)
+        if not path.is_file():
+            raise ConfigError("materials", "path", str(path), "an existing material YAML file")
+        root, name = path.parent, path.stem
+    else:
+        root = Path(root) if root is not None else materials_dir()
+        names = list_materials(root)
+        if not isinstance(name, str) or name not in names:
+            raise ConfigError("materials", "name", name, f"one of {names} (files in {root})")
+        path = root / f"{name}.yaml"
     where = f"material file {path}"
     from .config import read_yaml
 

@@ -146,3 +146,41 @@ def test_spec_files_read_1e_minus_2_as_a_number(tmp_path):
 
     cam.write_text((CAMERA_PRESETS_DIR / "imx477.yaml").read_text().replace("dark_current_e_per_s: 5.0", "dark_current_e_per_s: 1e1"))
     assert load_sensor_preset(str(cam)).dark_current_e_per_s == pytest.approx(10.0)
+
+
+@pytest.mark.slow
+def test_a_spec_names_its_own_material_file_and_the_xml_is_included_from_anywhere(tmp_path, variant):
+    """``material: my/polished.yaml`` is a file relative to the spec; the exported Mitsuba XML
+    names its PLYs by absolute path, so a scene in another folder can <include> it."""
+    import shutil
+    import subprocess
+    import sys
+
+    import mitsuba as mi
+
+    from pipescan.paths import materials_dir
+    from pipescan.scene.network import Network
+
+    (tmp_path / "spec" / "my").mkdir(parents=True)
+    shutil.copytree(materials_dir() / "spectra", tmp_path / "spec" / "my" / "spectra")  # its n, k files beside it
+    doc = (materials_dir() / "polished_steel.yaml").read_text().replace("name: polished_steel", "name: polished")
+    (tmp_path / "spec" / "my" / "polished.yaml").write_text(doc)
+    spec = tmp_path / "spec" / "net.yaml"
+    spec.write_text("name: net\nmaterial: my/polished.yaml\nchord_tol_mm: 0.5\nsegments:\n  - {kind: straight, length_mm: 300}\n")
+    net = Network.from_file(spec)
+    assert net.spec.material == str((tmp_path / "spec" / "my" / "polished.yaml").resolve())
+    out = tmp_path / "scene"
+    r = subprocess.run([sys.executable, "-m", "pipescan.scene", str(spec), "--out", str(out), "--formats", "ply", "--no-draw"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    (other / "outer.xml").write_text(f'<scene version="3.0.0"><include filename="{out / "net.xml"}"/></scene>')
+    scene = mi.load_file(str(other / "outer.xml"))
+    assert len(scene.shapes()) == 1
+    bad = tmp_path / "spec" / "bad.yaml"
+    bad.write_text("name: bad\nmaterial: my/missing.yaml\nsegments:\n  - {kind: straight, length_mm: 300}\n")
+    from pipescan.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="material"):
+        Network.from_file(bad)

@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     try:
         formats = [f.strip() for f in args.formats.split(",") if f.strip()]
         export_meshes(net, tmp, formats)
-        export_mitsuba(net, tmp)
+        export_mitsuba(net, tmp, final_dir=out)
         if not args.no_draw:
             from .draw import draw_overview
 

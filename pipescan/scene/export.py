@@ -1,7 +1,9 @@
 """Exporting a built network: PLY, OBJ, GLB (trimesh), and a Mitsuba scene (dict and XML).
 
-The Mitsuba XML references one PLY per material (``<name>.<material>.ply``) beside it, so it opens
-directly in Mitsuba (``mitsuba scene.xml`` or ``mi.load_file``). Faces keep the builder's
+The Mitsuba XML references one PLY per material (``<name>.<material>.ply``) beside it by its
+absolute path, so it opens directly in Mitsuba (``mitsuba scene.xml`` or ``mi.load_file``) and can
+be ``<include>``d from a scene in any folder (re-export after moving the folder). A material named
+by file path gets a safe label (:func:`pipescan.materials.material_id`) in file and shape names. Faces keep the builder's
 orientation: inner-wall normals point into the bore. ``face_normals`` is on, so each facet shades
 flat; at the default 0.01 mm chord tolerance facet normals are within ``pi / n_around`` (about 1°)
 of the true normal.
@@ -58,21 +60,23 @@ def mitsuba_shapes(net: Network, mode: str | None = None, wavelength_nm: float =
     from ..materials import load_material
     from ..raycast import mitsuba_mesh
 
+    from ..materials import material_id
+
     return {
-        f"wall_{mat}": mitsuba_mesh(f"wall_{mat}", V, F, load_material(mat).bsdf(mode, wavelength_nm))
+        f"wall_{material_id(mat)}": mitsuba_mesh(f"wall_{material_id(mat)}", V, F, load_material(mat).bsdf(mode, wavelength_nm))
         for mat, V, F in material_meshes(net)
     }
 
 
 def mitsuba_scene_dict(net: Network, ply_dir, mode: str = "rgb") -> dict:
     """A Mitsuba scene dict referencing the per-material PLY files in ``ply_dir``."""
-    from ..materials import load_material
+    from ..materials import load_material, material_id
 
     scene = {"type": "scene"}
     for mat, _, _ in material_meshes(net):
-        scene[f"wall_{mat}"] = {
+        scene[f"wall_{material_id(mat)}"] = {
             "type": "ply",
-            "filename": str(Path(ply_dir) / f"{net.name}.{mat}.ply"),
+            "filename": str(Path(ply_dir) / f"{net.name}.{material_id(mat)}.ply"),
             "face_normals": True,
             "bsdf": load_material(mat).bsdf(mode),
         }
@@ -120,14 +124,21 @@ def _xml_plugin(name, d, indent):
     return "\n".join(lines)
 
 
-def export_mitsuba(net: Network, out_dir, mode: str = "rgb") -> Path:
-    """Write per-material PLYs and ``<name>.xml`` (a Mitsuba 3 scene) into ``out_dir``."""
-    out_dir = Path(out_dir)
+def export_mitsuba(net: Network, out_dir, mode: str = "rgb", final_dir=None) -> Path:
+    """Write per-material PLYs and ``<name>.xml`` (a Mitsuba 3 scene) into ``out_dir``.
+
+    The XML names the PLYs by absolute path in ``final_dir`` (default ``out_dir``): pass the folder
+    the files will be moved to when ``out_dir`` is a temporary one.
+    """
+    from ..materials import material_id
+
+    out_dir = Path(out_dir).resolve()
     for mat, V, F in material_meshes(net):
-        p = out_dir / f"{net.name}.{mat}.ply"
+        p = out_dir / f"{net.name}.{material_id(mat)}.ply"
         with atomic_path(p) as tmp:
             _tm(V, F).export(tmp, file_type="ply")
-    scene = mitsuba_scene_dict(net, ".", mode)
+    # absolute: the XML can be included from anywhere
+    scene = mitsuba_scene_dict(net, Path(final_dir).resolve() if final_dir is not None else out_dir, mode)
     body = [_xml_plugin(k, v, 4) for k, v in scene.items() if k != "type"]
     xml = '<scene version="3.0.0">\n' + "\n".join(body) + "\n</scene>\n"
     p = out_dir / f"{net.name}.xml"

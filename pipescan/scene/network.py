@@ -116,10 +116,11 @@ class Network:
 
 
 def load_network(path_or_name, chord_tol_m: float | None = None) -> Network:
-    """Load a network by file path, or by the name of a spec in ``scenes/``."""
-    from ..paths import scenes_dir
+    """Load a network by file path, or by the name of a spec in ``scenes/`` (the first folder of
+    the data search path that has it: :func:`pipescan.paths.find_scene`)."""
+    from ..paths import find_scene, scenes_dir
 
     p = Path(path_or_name)
     if not p.suffix and not p.exists():
-        p = scenes_dir() / f"{path_or_name}.yaml"
+        p = find_scene(str(path_or_name)) or scenes_dir() / f"{path_or_name}.yaml"
     return Network.from_file(p, chord_tol_m)

@@ -155,10 +155,24 @@ def _check_keys(where, given: dict, allowed: dict, what: str):
     return out
 
 
-def _material(where, value, known):
-    require(isinstance(value, str) and value, where, "material", value, "a material name")
+def _material(where, value, known, base_dir=None):
+    """A material name from materials/, or the path of a material file relative to the spec."""
+    require(isinstance(value, str) and value, where, "material", value, "a material name or a material file path")
+    from ..materials import is_material_path
+
+    if is_material_path(value):
+        p = Path(value).expanduser()
+        if not p.is_absolute():
+            p = (Path(base_dir) if base_dir is not None else Path.cwd()) / p
+        p = p.resolve()
+        require(p.is_file(), where, "material", value, f"an existing material file (looked for {p})")
+        from ..materials import load_material
+
+        load_material(str(p))  # validates the file; its errors name it
+        return str(p)
     if known is not None:
-        require(value in known, where, "material", value, f"a material in materials/: {sorted(known)}")
+        require(value in known, where, "material", value,
+                f"a material in materials/: {sorted(known)}, or a material file path (*.yaml) relative to the spec")
     return value
 
 
@@ -182,7 +196,8 @@ def parse_spec(data: dict, source: str | None = None, known_materials=None) -> N
     bore = _num("network", "bore_mm", top["bore_mm"], *BORE_RANGE_MM)
     wall = _num("network", "wall_mm", top["wall_mm"], 0.0, 100.0, lo_open=True)
     tol = _num("network", "chord_tol_mm", top["chord_tol_mm"], 0.0, 10.0, lo_open=True)
-    material = _material("network", top["material"], known_materials)
+    base_dir = Path(source).parent if source else None
+    material = _material("network", top["material"], known_materials, base_dir)
     start = _check_keys("network.start", top["start"] or {}, START_KEYS, "start")
     pos = start["position_mm"]
     require(
@@ -204,7 +219,7 @@ def parse_spec(data: dict, source: str | None = None, known_materials=None) -> N
             require(i == len(segs_in) - 1, where, "kind", kind, "closed_end only as the last segment")
         s = _check_keys(where, {k: v for k, v in raw.items() if k != "kind"}, SEGMENT_KEYS[kind], kind)
         wall_m = (_num(where, "wall_mm", s["wall_mm"], 0.0, 100.0, lo_open=True) if s["wall_mm"] is not None else wall) / 1000
-        mat = _material(where, s["material"], known_materials) if s["material"] is not None else material
+        mat = _material(where, s["material"], known_materials, base_dir) if s["material"] is not None else material
         R = cur_bore / 2
         p = {}
         seg_bore = cur_bore
@@ -260,7 +275,7 @@ def parse_spec(data: dict, source: str | None = None, known_materials=None) -> N
             p["bore"] = b
         feats = []
         if kind == "straight":
-            feats = _parse_features(where, s["features"], p["length"], cur_bore, wall_m, mat, known_materials)
+            feats = _parse_features(where, s["features"], p["length"], cur_bore, wall_m, mat, known_materials, base_dir)
         segments.append(Segment(i, kind, seg_bore, wall_m, mat, p, tuple(feats)))
         if kind == "reducer":
             cur_bore = p["to_bore"]
@@ -279,7 +294,7 @@ def parse_spec(data: dict, source: str | None = None, known_materials=None) -> N
     )
 
 
-def _parse_features(seg_where, feats, seg_len, bore, wall, seg_mat, known_materials):
+def _parse_features(seg_where, feats, seg_len, bore, wall, seg_mat, known_materials, base_dir=None):
     require(isinstance(feats, (list, tuple)), seg_where, "features", feats, "a list of features")
     R = bore / 2
     out = []
@@ -333,7 +348,7 @@ def _parse_features(seg_where, feats, seg_len, bore, wall, seg_mat, known_materi
                 math.hypot(p["radial"] + half_h, half_w) <= R + wall * 0.999 and 2 * half_h < 2 * R,
                 where, "size_mm", f["size_mm"], f"an obstacle that fits inside the {2 * R * 1000:g} mm bore without cutting through the wall",
             )
-            p["material"] = _material(where, f["material"], known_materials) if f["material"] is not None else seg_mat
+            p["material"] = _material(where, f["material"], known_materials, base_dir) if f["material"] is not None else seg_mat
             p["extent"] = (p["at"] - half_l, p["at"] + half_l)
         elif kind == "dent":
             p["angle"] = math.radians(_num(where, "angle_deg", f["angle_deg"], -360, 360))
