@@ -179,3 +179,27 @@
     triangle edge; its mirror image is an equally random offset of the same length. Judged, not
     proven, equivalent: the two give ranges that differ by about 1e-7 m times the wall's slope
     across the ray, below the 1e-5 m the tests and the docs claim.
+
+# ---------------------------------------------------------------- pipescan/tof/waveform.py (2)
+- module: pipescan/tof/waveform.py
+  operator: core/NumberReplacer
+  line: "total = cdf[-1] if len(cdf) else 0.0"
+  mutated: "total = cdf[-1] if len(cdf) else -1.0"
+  reason: Dead branch (see the 1.0 entry above); len(cdf) = len(lo) > 0 under `if len(lo):`.
+- module: pipescan/tof/waveform.py
+  operator: core/AddNot
+  line: "if big.all():"
+  mutated: "if not big.all():"
+  reason: >-
+    Equivalent in distribution, not in stream: the mutant draws mixed histograms bin by bin
+    (rng.poisson(mean)) and all-bright ones through the split path, where no bin is small and
+    the draw is the same rng.poisson over the same bins in the same order. By the splitting
+    property of Poisson processes both give exactly the same distribution, which is all the
+    docstring promises (only the cost and a given seed's numbers differ).
+- module: pipescan/tof/waveform.py
+  operator: core/NumberReplacer
+  line: "small: float = 0.05,"
+  mutated: "small: float = -0.95,"
+  reason: >-
+    Equivalent in distribution: with a negative threshold every bin is drawn on its own, which has
+    the same distribution as the grouped draw (splitting property); only the cost differs.
