@@ -203,3 +203,13 @@
   reason: >-
     Equivalent in distribution: with a negative threshold every bin is drawn on its own, which has
     the same distribution as the grouped draw (splitting property); only the cost differs.
+- module: pipescan/detect/ring.py
+  operator: core/ReplaceBreakWithContinue
+  function: fit_circle_ransac
+  line: "break"
+  mutated: "continue"
+  reason: >-
+    At `if new.sum() < 3: break` nothing changes before the next pass (c and r are only updated
+    after this test), so `continue` finds the same set three more times and leaves the loop in
+    the same state as `break`; the other `break` (after `fitted = rms`) is the last statement of
+    its pass and the set is then stable, so the next pass would break there too.

@@ -170,3 +170,15 @@ def test_ransac_alternates_inliers_and_refinement_until_stable(seed):
     assert inl.all()
     gc, gr, grms = refine_circle(pts, c, r, iters=20)
     assert fc == pytest.approx(gc, abs=1e-6) and fr == pytest.approx(gr, abs=1e-6) and rms == pytest.approx(grms, rel=1e-6)
+
+
+def test_gauss_newton_step_with_a_point_at_the_centre_by_hand():
+    """8 points on the unit circle and one at the start centre: J = (-cos, -sin, -1) rows with
+    residual 0, and (0, 0, -1) with residual -1 for the centre point (rho taken as ~0): the normal
+    equations diag(4, 4, 9) step = (0, 0, -1/9)."""
+    a = 2 * np.pi * np.arange(8) / 8
+    pts = np.concatenate([np.stack([np.cos(a), np.sin(a)], 1), [[0.0, 0.0]]])
+    c, r, _ = refine_circle(pts, (0.0, 0.0), 1.0, iters=1)
+    assert c == pytest.approx([0.0, 0.0], abs=1e-12)
+    assert r == pytest.approx(1.0 - 1.0 / 9.0, abs=1e-9)
+
