@@ -1,7 +1,8 @@
 # Equivalent mutants: surviving cosmic-ray mutants that cannot change any observable behaviour,
 # so no test can kill them.  tools/mutation.py report leaves them out of the score.
 # Each entry is matched on module, operator, the original line and the mutated line (whitespace
-# collapsed), and on `function` where given, so it survives line moves; if the line is edited, the entry stops matching and the
+# collapsed), and on `function` and `line_no` where given (the line number only where one
+# function has two identical lines), so it survives line moves; if the line is edited, the entry stops matching and the
 # mutant shows up again as a survivor to be judged anew.  `reason` says why no input tells the
 # mutant from the original.
 
@@ -206,10 +207,11 @@
 - module: pipescan/detect/ring.py
   operator: core/ReplaceBreakWithContinue
   function: fit_circle_ransac
+  line_no: 189
   line: "break"
   mutated: "continue"
   reason: >-
-    At `if new.sum() < 3: break` nothing changes before the next pass (c and r are only updated
-    after this test), so `continue` finds the same set three more times and leaves the loop in
-    the same state as `break`; the other `break` (after `fitted = rms`) is the last statement of
-    its pass and the set is then stable, so the next pass would break there too.
+    The `break` of `if new.sum() < 3:` (line 189; the entry names the line, since the other
+    `break` of this function, after `fitted = rms`, is not judged here). Nothing changes before
+    the next pass (c and r are updated only after this test), so `continue` finds the same set
+    three more times and leaves the loop in the same state as `break`.

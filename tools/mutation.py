@@ -335,10 +335,12 @@ def load_equivalents() -> list[dict]:
     return yaml.safe_load(EQUIVALENTS.read_text()) or []
 
 
-def _is_equivalent(eqs, module, op, before, after, function=None):
+def _is_equivalent(eqs, module, op, before, after, function=None, line_no=None):
     for e in eqs:
         if e.get("function") and e["function"] != function:
             continue  # an entry may name the function, for lines such as `break` that recur
+        if e.get("line_no") and e["line_no"] != line_no:
+            continue  # ... and the line number, where a function has two such lines
         if (e["module"] == module and e["operator"] == op
                 and " ".join(e["line"].split()) == " ".join(before.split())
                 and " ".join(e["mutated"].split()) == " ".join(after.split())):
@@ -378,7 +380,8 @@ def collect() -> tuple[list[dict], list[dict]]:
                 elif res.test_outcome == TestOutcome.SURVIVED:
                     m = w.mutations[0]
                     _, before, after = _diff_lines(res.diff)
-                    eq = _is_equivalent(eqs, target.module, m.operator_name, before, after, m.definition_name)
+                    eq = _is_equivalent(eqs, target.module, m.operator_name, before, after, m.definition_name,
+                                        _hunk_line(res.diff))
                     if eq:
                         r["equivalent"] += 1
                     else:
