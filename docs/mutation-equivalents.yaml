@@ -211,7 +211,7 @@
   line: "break"
   mutated: "continue"
   reason: >-
-    The `break` of `if new.sum() < 3:` (line 189; the entry names the line, since the other
+    The `break` of `if new.sum() < 3:` (line 189 as the report numbers it; named, since the other
     `break` of this function, after `fitted = rms`, is not judged here). Nothing changes before
     the next pass (c and r are updated only after this test), so `continue` finds the same set
     three more times and leaves the loop in the same state as `break`.
