@@ -182,3 +182,13 @@ def test_smooth_normals_on_elbow_and_reducer(variant):
     d = np.cos(th)[:, None] * (-f.l) + np.sin(th)[:, None] * f.u
     r = n.raycaster.cast(np.repeat(f.o[None], 50, 0), d)
     assert np.max(np.abs(r["incidence_deg"] - half)) < 1e-3
+
+
+def test_elbow_bending_inside_a_neighbouring_coupling_is_refused():
+    """Found by the property test: a 127° elbow of bend radius 11.6 mm after a 32 mm coupling (outer
+    radius 17 mm) swings its open end back into the coupling's wall."""
+    with pytest.raises(ConfigError, match=r"segments\[1\] \(elbow\) and segments\[0\] \(coupling\).*bend_radius_mm"):
+        net({"kind": "coupling", "bore_mm": 32, "length_mm": 5},
+            {"kind": "elbow", "angle_deg": 127, "turn": "right", "bend_radius_mm": 11.6}, bore_mm=20, wall_mm=1)
+    net({"kind": "coupling", "bore_mm": 32, "length_mm": 5},
+        {"kind": "elbow", "angle_deg": 127, "turn": "right", "bend_radius_mm": 17.5}, bore_mm=20, wall_mm=1)

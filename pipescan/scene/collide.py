@@ -132,8 +132,37 @@ def _attach(chain_end, origin, default):
     return default
 
 
+def _tight_elbow_beside_coupling(lay: Layout):
+    """An elbow whose bend radius is within the outer radius of a coupling next to it.
+
+    A coupling's outer tube reaches a wall thickness past its ends, and its bore is wider than the
+    elbow's: an elbow that bends around an axis inside that radius swings its own mouth (or the
+    next segment) back into the coupling's wall. The path rule of :func:`find_collisions` assumes
+    bend radii larger than every outer radius nearby, so this case is refused on its own.
+    """
+    segs = lay.spec.segments
+    for i, sg in enumerate(segs):
+        if sg.kind != "elbow":
+            continue
+        for j in (i - 1, i + 1):
+            if 0 <= j < len(segs) and segs[j].kind == "coupling":
+                r_c = segs[j].params["bore"] / 2 + segs[j].wall_m
+                if sg.params["bend_radius"] <= r_c:
+                    return i, j, r_c
+    return None
+
+
 def check_collisions(lay: Layout) -> None:
     """Raise :class:`ConfigError` if the network runs into itself, naming the segments."""
+    tight = _tight_elbow_beside_coupling(lay)
+    if tight:
+        i, j, r_c = tight
+        segs = lay.spec.segments
+        raise ConfigError(
+            f"segments[{i}] (elbow) and segments[{j}] (coupling)", "bend_radius_mm", segs[i].params["bend_radius"] * 1000,
+            f"> the outer radius {r_c * 1000:g} mm of the coupling next to it (coupling bore/2 + wall), so that the "
+            "network does not run into itself",
+        )
     found = find_collisions(lay)
     if not found:
         return
