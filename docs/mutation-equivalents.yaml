@@ -215,3 +215,31 @@
     `break` of this function, after `fitted = rms`, is not judged here). Nothing changes before
     the next pass (c and r are updated only after this test), so `continue` finds the same set
     three more times and leaves the loop in the same state as `break`.
+- module: pipescan/raycast.py
+  operator: core/NumberReplacer
+  line: "role = np.full(len(o), -1)"
+  mutated: "role = np.full(len(o), - 0)"
+  reason: >-
+    The role of a ray that hit nothing is never read: every use of `role` (obstacle_role) is
+    and-ed with `hit` or with before_env, which implies a hit.
+- module: pipescan/raycast.py
+  operator: core/NumberReplacer
+  line: "return n / np.where(norm > 0, norm, 1.0)  # CSG can leave zero-area slivers: no normal"
+  mutated: "return n / np.where(norm > 0, norm, 2.0)  # CSG can leave zero-area slivers: no normal"
+  reason: The divisor is used only where the cross product n is the zero vector; 0 / 2 = 0 / 1 = 0.
+- module: pipescan/raycast.py
+  operator: core/NumberReplacer
+  line: 'on_bore = np.flatnonzero(hit & (self.mesh.face_role[np.maximum(face, 0)] == ROLES.index("bore")))'
+  mutated: 'on_bore = np.flatnonzero(hit & (self.mesh.face_role[np.maximum(face, 1)] == ROLES.index("bore")))'
+  reason: >-
+    Judged, not proven: the clamp only keeps the index valid for rays with no hit (face -1),
+    which `hit &` discards; it differs for a hit on face 0 only if faces 0 and 1 have different
+    roles, and they are the two triangles of the first quad of the first swept band (one role).
+- module: pipescan/raycast.py
+  operator: core/ReplaceFalseWithTrue
+  line: "mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), props=props, has_vertex_normals=False, has_vertex_texcoords=False)"
+  mutated: "mesh = mi.Mesh(name, vertex_count=len(vertices), face_count=len(faces), props=props, has_vertex_normals=True, has_vertex_texcoords=False)"
+  reason: >-
+    Judged, not proven: the mesh is built with `face_normals = True`, so Mitsuba shades with the
+    facet normals and never reads the (allocated, unset) vertex normals; the ray caster itself
+    uses only t and prim_index of the preliminary intersection.

@@ -87,3 +87,34 @@ def test_a_ray_along_the_open_axis_hits_nothing_or_an_opening(variant):
     if r["hit_kind"][0] == "nothing":
         assert r["range_m"][0] == np.inf and r["face"][0] == -1 and r["segment"][0] == -1
         assert np.isnan(r["incidence_deg"][0]) and np.all(np.isnan(r["point"][0]))
+
+
+def test_obstacle_and_end_cap_normals_face_the_ray(variant):
+    """Faceted faces that are not the bore wall (a sphere obstacle, a closed end): the reported
+    normal faces the ray whichever way the mesh winds them, and the incidence matches it."""
+    n = net({"kind": "straight", "length_mm": 600, "features": [
+        {"kind": "obstacle", "at_mm": 300, "shape": "sphere", "size_mm": 30, "angle_deg": 270}]}, {"kind": "closed_end"})
+    f = n.frame_at(0.3)
+    o = np.stack([f.o, n.frame_at(0.5).o, n.frame_at(0.45).o + 0.01 * f.l])
+    d = np.stack([-f.u, f.t, f.t])
+    r = n.raycaster.cast(o, d)
+    assert r["hit_kind"][0] == "obstacle" and r["hit_kind"][1] == "wall"
+    dots = np.einsum("ij,ij->i", r["normal"], d)
+    assert np.all(dots < 0)
+    np.testing.assert_allclose(r["incidence_deg"], np.degrees(np.arccos(-dots)), atol=1e-6)
+    assert r["incidence_deg"][1] < 1e-3  # square onto the end cap
+
+
+def test_a_ray_onto_face_zero_is_a_hit(variant):
+    """Face 0 of the wall mesh is a face like any other: hit, with a point, normal and segment."""
+    n = net({"kind": "straight", "length_mm": 300}, bore_mm=100)
+    m = n.raycaster.mesh
+    V, F = m.vertices, m.faces
+    c0 = V[F[0]].mean(axis=0)
+    nrm = _face_normals(V, F)[0]
+    o = np.stack([c0 + 0.002 * nrm, c0 - 0.002 * nrm])
+    r = n.raycaster.cast(o, np.stack([-nrm, nrm]))
+    k = int(np.flatnonzero(r["face"] == 0)[0])  # the ray from the side the face is seen from
+    assert r["range_m"][k] == pytest.approx(0.002, abs=1e-5)
+    assert np.all(np.isfinite(r["point"][k])) and np.all(np.isfinite(r["normal"][k]))
+    assert r["segment"][k] == m.face_segment[0] and np.isfinite(r["incidence_deg"][k])
