@@ -192,3 +192,20 @@ def test_elbow_bending_inside_a_neighbouring_coupling_is_refused():
             {"kind": "elbow", "angle_deg": 127, "turn": "right", "bend_radius_mm": 11.6}, bore_mm=20, wall_mm=1)
     net({"kind": "coupling", "bore_mm": 32, "length_mm": 5},
         {"kind": "elbow", "angle_deg": 127, "turn": "right", "bend_radius_mm": 17.5}, bore_mm=20, wall_mm=1)
+
+
+def test_an_elbow_shorter_than_a_neighbouring_couplings_sleeve_is_refused():
+    """Found by the property test: a 1 deg elbow (0.6 mm long) beside a coupling with a 7 mm wall,
+    whose sleeve reaches across the whole turn, left faces inside the bore. Refused, naming both."""
+    from pipescan.errors import ConfigError
+    from pipescan.scene.network import Network
+
+    def spec(angle):
+        return {"name": "s", "bore_mm": 20, "wall_mm": 7, "material": "mill_scale_steel",
+                "segments": [{"kind": "straight", "length_mm": 5}, {"kind": "straight", "length_mm": 5},
+                             {"kind": "elbow", "angle_deg": angle, "turn": "left", "bend_radius_mm": 34.0},
+                             {"kind": "coupling", "bore_mm": 22, "length_mm": 5}]}
+
+    with pytest.raises(ConfigError, match=r"segments\[2\] \(elbow\) and segments\[3\] \(coupling\)"):
+        Network.from_dict(spec(1))
+    Network.from_dict(spec(15))  # 8.9 mm along the centreline: longer than the sleeve

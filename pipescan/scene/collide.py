@@ -152,8 +152,37 @@ def _tight_elbow_beside_coupling(lay: Layout):
     return None
 
 
+def _short_elbow_beside_coupling(lay: Layout):
+    """An elbow shorter (along its centreline) than the wall thickness of a coupling next to it.
+
+    The coupling's outer sleeve reaches a wall thickness past its ends, so past the whole of such an
+    elbow and onto the segment beyond it, across the turn: the CSG of those solids left faces inside
+    the bore (found by the property test: a 1 deg elbow of 34 mm radius beside a coupling with a
+    7 mm wall). Refused until the builder handles a sleeve that spans a turn.
+    """
+    segs = lay.spec.segments
+    for i, sg in enumerate(segs):
+        if sg.kind != "elbow":
+            continue
+        arc = sg.params["bend_radius"] * sg.params["angle"]
+        for j in (i - 1, i + 1):
+            if 0 <= j < len(segs) and segs[j].kind == "coupling" and arc < segs[j].wall_m:
+                return i, j, arc, segs[j].wall_m
+    return None
+
+
 def check_collisions(lay: Layout) -> None:
     """Raise :class:`ConfigError` if the network runs into itself, naming the segments."""
+    short = _short_elbow_beside_coupling(lay)
+    if short:
+        i, j, arc, w = short
+        raise ConfigError(
+            f"segments[{i}] (elbow) and segments[{j}] (coupling)", "angle_deg",
+            round(float(np.degrees(lay.spec.segments[i].params["angle"])), 6),
+            f"an elbow at least as long along its centreline ({arc * 1000:.2f} mm now) as the wall of the coupling "
+            f"next to it ({w * 1000:g} mm), whose sleeve reaches that far past its end, so that the network does not "
+            "run into itself",
+        )
     tight = _tight_elbow_beside_coupling(lay)
     if tight:
         i, j, r_c = tight
