@@ -7,7 +7,7 @@ stray surface (before the fix: the end caps of neighbouring bore tubes, left acr
 the CSG union where the join plane is not aligned with the world axes).
 
 The shipped scenes run as shipped and placed at several headings and pitches; random valid
-networks run property-based (hypothesis, derandomized so CI cannot flake), built in small CSG
+networks run property-based (hypothesis, with a fixed seed so CI cannot flake), built in small CSG
 chunks so that the cut-plane welds are exercised too.
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, note, reject, settings
+from hypothesis import HealthCheck, given, note, reject, seed, settings
 from hypothesis import strategies as st
 
 from pipescan.errors import ConfigError
@@ -190,7 +190,10 @@ def _build(lay, tol, chunks):
     return build_mesh(lay, tol, **kw)
 
 
-@settings(max_examples=200, deadline=None, derandomize=True, database=None,
+# a fixed seed, not derandomize: derandomize's seed depends on where the checkout lies, so a CI
+# clone in another folder drew other networks than a local run
+@seed(20261217)
+@settings(max_examples=200, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large])
 @given(spec=networks(), chunks=st.integers(1, 3))
 def test_random_networks_have_no_stray_walls(variant, spec, chunks):

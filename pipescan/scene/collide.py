@@ -153,7 +153,7 @@ def _tight_elbow_beside_coupling(lay: Layout):
 
 
 def _short_elbow_beside_coupling(lay: Layout):
-    """An elbow shorter (along its centreline) than the wall thickness of a coupling next to it.
+    """An elbow wholly within a wall thickness (along the path) of a coupling's end.
 
     The coupling's outer sleeve reaches a wall thickness past its ends, so past the whole of such an
     elbow and onto the segment beyond it, across the turn: the CSG of those solids left faces inside
@@ -161,13 +161,18 @@ def _short_elbow_beside_coupling(lay: Layout):
     7 mm wall). Refused until the builder handles a sleeve that spans a turn.
     """
     segs = lay.spec.segments
-    for i, sg in enumerate(segs):
-        if sg.kind != "elbow":
+    rng = lay.seg_ranges
+    for j, c in enumerate(segs):
+        if c.kind != "coupling":
             continue
-        arc = sg.params["bend_radius"] * sg.params["angle"]
-        for j in (i - 1, i + 1):
-            if 0 <= j < len(segs) and segs[j].kind == "coupling" and arc < segs[j].wall_m:
-                return i, j, arc, segs[j].wall_m
+        w = c.wall_m
+        reach = (rng[j][0] - w, rng[j][1] + w)  # the sleeve's extent along the path
+        for i, sg in enumerate(segs):
+            if sg.kind != "elbow":
+                continue
+            a, b = rng[i]
+            if (b <= rng[j][0] + 1e-12 and a > reach[0] - 1e-12) or (a >= rng[j][1] - 1e-12 and b < reach[1] + 1e-12):
+                return i, j, sg.params["bend_radius"] * sg.params["angle"], w  # the sleeve spans the whole turn
     return None
 
 
@@ -179,8 +184,8 @@ def check_collisions(lay: Layout) -> None:
         raise ConfigError(
             f"segments[{i}] (elbow) and segments[{j}] (coupling)", "angle_deg",
             round(float(np.degrees(lay.spec.segments[i].params["angle"])), 6),
-            f"an elbow at least as long along its centreline ({arc * 1000:.2f} mm now) as the wall of the coupling "
-            f"next to it ({w * 1000:g} mm), whose sleeve reaches that far past its end, so that the network does not "
+            f"an elbow ({arc * 1000:.2f} mm long) not wholly within the wall thickness ({w * 1000:g} mm) of the "
+            "coupling's end along the path (its sleeve reaches that far past its end), so that the network does not "
             "run into itself",
         )
     tight = _tight_elbow_beside_coupling(lay)
