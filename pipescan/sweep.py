@@ -644,7 +644,7 @@ def plot_metrics(runner, rows, axes, out: Path) -> list:
             if series:
                 ax.legend(fontsize=7)
         fig.suptitle(f"{m}: mean ± std over {n_seeds} seed{'s' if n_seeds > 1 else ''} (band: min..max)", fontsize=9)
-        fig.subplots_adjust(left=0.08, right=0.98, bottom=0.16, top=0.88, wspace=0.25)
+        fig.subplots_adjust(left=0.08 if len(num_axes) > 1 else 0.15, right=0.98, bottom=0.16, top=0.88, wspace=0.25)
         if drawn:
             fn = f"{m.replace('.', '_')}.png"
             fig.savefig(out / fn, dpi=80)
