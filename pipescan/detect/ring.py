@@ -70,6 +70,12 @@ class RingConfig(SectorThresholds):
     channel: str
     blur_sigma_px: float
     bayer_blur_sigma_px: float
+    bayer_raw: bool
+    bayer_pattern: str
+    dot_candidates: int
+    dot_strong_rel: float
+    dot_continuity_window: int
+    dot_continuity_px: float
     noise_stride: int
     k_sigma: float
     rel_threshold: float
@@ -96,6 +102,16 @@ class RingConfig(SectorThresholds):
         w = "detector 'ring'"
         if self.channel not in ("red", "gray", "max"):
             raise ConfigError(w, "channel", self.channel, "red, gray or max")
+        if self.bayer_pattern not in ("RGGB", "BGGR", "GRBG", "GBRG"):
+            raise ConfigError(w, "bayer_pattern", self.bayer_pattern, "RGGB, BGGR, GRBG or GBRG")
+        if not (isinstance(self.dot_candidates, int) and self.dot_candidates >= 1):
+            raise ConfigError(w, "dot_candidates", self.dot_candidates, "an integer >= 1")
+        if not (0 <= self.dot_strong_rel <= 1):
+            raise ConfigError(w, "dot_strong_rel", self.dot_strong_rel, "a fraction in [0, 1]")
+        if not (isinstance(self.dot_continuity_window, int) and self.dot_continuity_window >= 3):
+            raise ConfigError(w, "dot_continuity_window", self.dot_continuity_window, "an integer >= 3 (emitters)")
+        if not self.dot_continuity_px > 0:
+            raise ConfigError(w, "dot_continuity_px", self.dot_continuity_px, "a tolerance > 0 px")
         if self.noise_stride < 1:
             raise ConfigError(w, "noise_stride", self.noise_stride, "an integer >= 1")
         if not (0 <= self.min_range_m < self.max_range_m):
@@ -370,40 +386,65 @@ class RingDetector(Detector):
         return geo
 
     # -- step 1-4: dots ------------------------------------------------------------------------
-    def centroids(self, image: np.ndarray, geo: _Geometry, bayer: bool = False):
+    def centroids(self, image: np.ndarray, geo: _Geometry, bayer: bool | str = False):
         """Per-emitter sub-pixel centroids (n, 2) in raw pixels, found mask (n,), weights, stats.
 
-        ``bayer``: the image was demosaiced from a colour mosaic. A dot smaller than a pixel then
-        has one in four chances of landing on a red site; the pre-filter is widened to at least
-        ``bayer_blur_sigma_px`` so that its brightness no longer depends on that phase.
+        ``bayer``: the image was demosaiced from a colour mosaic (True: ``bayer_pattern``; or the
+        pattern's name). With ``bayer_raw`` and the red channel, the pre-filter is the matched
+        filter on the red sites alone (:func:`pipescan.detect.dots.bayer_matched_filter`): a
+        dot's filtered peak then does not depend on where it sits on the mosaic, and its centroid
+        comes from measured samples only. Otherwise the pre-filter is widened to at least
+        ``bayer_blur_sigma_px``. Each dot is chosen among the local maxima of its band by first
+        hit along the laser ray and continuity around the ring (:mod:`pipescan.detect.dots`).
         """
+        from . import dots as D
+
         cfg = self.config
         x0, y0, x1, y1 = geo.roi
         n = geo.n
         g = as_gray_float(image[y0:y1, x0:x1], cfg.channel, "camera frame")
-        sigma = max(cfg.blur_sigma_px, cfg.bayer_blur_sigma_px) if bayer else cfg.blur_sigma_px
-        b = cv2.GaussianBlur(g, (0, 0), sigma) if sigma > 0 else g
         stats = {}
         empty = (np.full((n, 2), np.nan), np.zeros(n, bool), np.zeros(n), stats)
         if len(geo.band_index) == 0:
             stats.update(background=np.nan, noise=np.nan, threshold=np.inf, peak=-np.inf)
             return empty
+        pattern = (bayer if isinstance(bayer, str) else cfg.bayer_pattern) if bayer else None
+        raw = bool(pattern) and cfg.bayer_raw and cfg.channel == "red" and image.ndim == 3 and cfg.blur_sigma_px > 0
+        if raw:
+            ck = ("bayer", pattern, g.shape, cfg.blur_sigma_px)
+            cache = geo.__dict__.setdefault("_dots_bayer", {})
+            if ck not in cache:
+                M = D.red_site_mask(g.shape, pattern, x0, y0)
+                cache.clear()
+                cache[ck] = (M, D.bayer_denominator(M, cfg.blur_sigma_px), np.flatnonzero(M.ravel()[geo.band_index] > 0))
+            M, den, red_band = cache[ck]
+            # background of the measured red samples (black level + glow), then the matched filter
+            sb = np.ascontiguousarray(g).ravel()[geo.band_index[red_band[:: cfg.noise_stride]]]
+            b = D.bayer_matched_filter(g - float(np.median(sb)), M, cfg.blur_sigma_px, den)
+        else:
+            sigma = max(cfg.blur_sigma_px, cfg.bayer_blur_sigma_px) if bayer else cfg.blur_sigma_px
+            b = cv2.GaussianBlur(g, (0, 0), sigma) if sigma > 0 else g
         # the band: every pixel where some dot can be, grouped by emitter, sorted by radius
         v = np.ascontiguousarray(b).ravel()[geo.band_index]
         e, rho = geo.band_emitter, geo.band_rho
-        pk = np.full(n, -np.inf, np.float32)
-        pk[geo.band_emitters] = np.maximum.reduceat(v, geo.band_starts)
-        # each emitter's brightest point on its segment (the innermost if tied), then the centre of
-        # the plateau around it (a saturated dot is flat-topped)
         ne, st, en = geo.band_emitters, geo.band_starts, geo.band_end
-        at = np.flatnonzero(v >= np.repeat(pk[ne], en - st))
-        ea = e[at]
-        first = at[np.r_[True, ea[1:] != ea[:-1]]]
         w = cfg.peak_window_px
-        r1 = np.zeros(n, np.float32)
-        r1[e[first]] = rho[first]
-        at = at[np.abs(rho[at] - r1[ea]) <= w]
-        rp = (np.bincount(e[at], rho[at], minlength=n) / np.maximum(np.bincount(e[at], minlength=n), 1))[ne]
+        step = cfg.noise_stride * cfg.noise_stride
+        # candidates: local maxima of each band's radial profile above a first threshold (dots are
+        # a few % of the band, so its median and MAD are the background and noise)
+        sub0 = v[::step]
+        bg0 = float(np.median(sub0))
+        thr0 = bg0 + max(cfg.k_sigma * 1.4826 * float(np.median(np.abs(sub0 - bg0))), cfg.abs_threshold)
+        R, A = D.candidates(v, geo, thr0, cfg.dot_candidates, w)
+        rc, ac = D.choose(R, A, geo, bg0, cfg.dot_strong_rel, cfg.dot_continuity_window, cfg.dot_continuity_px)
+        pk = ac.astype(np.float32)
+        has = np.isfinite(rc)
+        # the centre of the plateau around the chosen maximum (a saturated dot is flat-topped)
+        rcf = np.where(has, rc, -1e9)
+        at = np.flatnonzero((v >= pk[e]) & (np.abs(rho - rcf[e]) <= w))
+        cnt_at = np.bincount(e[at], minlength=n)
+        rpn = np.where(cnt_at > 0, np.bincount(e[at], rho[at], minlength=n) / np.maximum(cnt_at, 1), np.where(has, rc, 0.0))
+        rp = rpn[ne]
         # the window |rho - rp| <= w and the local-background ring w < |rho - rp| <= 2w of each
         # emitter are contiguous slices of the band (sorted by emitter, then radius)
         base = ne * geo.key_scale + rp
@@ -422,7 +463,7 @@ class RingDetector(Detector):
             sub = v[::step]
         bg = float(np.median(sub))
         noise = 1.4826 * float(np.median(np.abs(sub - bg)))
-        peak = float(pk.max())
+        peak = float(pk.max())  # of the chosen dots, not of the speckle elsewhere in the bands
         thr = bg + max(cfg.k_sigma * noise, cfg.rel_threshold * (peak - bg), cfg.abs_threshold)
         stats.update(background=bg, noise=noise, threshold=thr, peak=peak)
         if peak <= thr:
@@ -433,6 +474,7 @@ class RingDetector(Detector):
         cnt = np.bincount(er, minlength=n)
         lb = np.where(cnt > 0, np.bincount(er, v[ring_], minlength=n) / np.maximum(cnt, 1), bg)
         T = np.where(lb > thr, lb + cfg.local_rel * (pk - lb), thr).astype(np.float32)
+        T[~has] = np.inf  # no candidate: nothing to weigh
         ew = e[win]
         wt = v[win] - T[ew]
         pos = wt > 0

@@ -2,7 +2,13 @@
 # Image thresholds in grey levels of the chosen channel; geometry thresholds in mm (radial).
 channel: red             # red (RGB order) | gray | max
 blur_sigma_px: 0.8       # Gaussian pre-filter (matched to ~1 mm laser dots at 0.2 m); 0 = none
-bayer_blur_sigma_px: 1.2 # at least this on images demosaiced from a Bayer mosaic (meta.sensor.bayer)
+bayer_blur_sigma_px: 1.2 # at least this on images demosaiced from a Bayer mosaic (meta.sensor.bayer), unless bayer_raw
+bayer_raw: false         # true: Bayer frames filtered on the red sites only (dots.py); finds more dots, centroids 0.1 px worse (docs/detectors.md)
+bayer_pattern: RGGB      # the mosaic when the frame says only that it is Bayer (both shipped colour presets are RGGB)
+dot_candidates: 4        # local maxima kept per search band (the strongest, >= peak_window_px apart)
+dot_strong_rel: 0.2      # a candidate counts for the first hit when >= this x the band's strongest (above background)
+dot_continuity_window: 7 # emitters in the running median of band radius around the ring
+dot_continuity_px: 2.0   # a candidate this close to that median is the dot (the strongest such); else the first hit
 noise_stride: 4          # subsample stride for the background median / MAD noise estimate
 k_sigma: 3.0             # threshold >= background + k_sigma * noise (of the smoothed image)
 rel_threshold: 0.05      # ... and >= background + rel_threshold * (peak - background)

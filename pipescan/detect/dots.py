@@ -1,0 +1,191 @@
+"""Dot candidates along each laser's search band, and the choice among them (used by ``ring``).
+
+Physics behind the choice
+-------------------------
+* **Matched filter.** A laser dot of 1 mrad is ~0.07 mm on the wall at 70 mm range, far below a
+  pixel here, so its image is the camera's PSF (``camera.psf_sigma_px``, 0.7 px by default, a
+  Gaussian applied to the irradiance) convolved with the pixel's box (variance 1/12 px^2):
+  sigma ~ sqrt(0.7^2 + 1/12) = 0.76 px. The pre-filter ``blur_sigma_px`` (0.8 px) is that kernel;
+  for white noise, correlating with the spot's own shape maximises the dot's SNR.
+* **Bayer mosaic.** On a colour sensor the red laser is measured almost only by the red sites (the
+  IMX477 QE at 650 nm is R 0.5, G 0.1, B 0.05: inverse-variance weights ~ QE^2 give the G and B
+  sites 4 % and 1 % of an R site's weight). A dot on a blue site puts its light on a site that
+  barely sees it and spills ~18 % of its peak onto each of the four diagonal red sites. The
+  demosaiced red channel then shows it at 30-50 % of a dot on a red site. The least-squares
+  amplitude of a spot of known shape ``k`` at ``x`` from the red sites only,
+  ``A(x) = sum_i k(i - x) r_i / sum_i k(i - x)^2``, does not depend on where the dot sits on the
+  mosaic. With a Gaussian ``k`` of width sigma, ``sum k r = 2 pi sigma^2 blur_sigma(M r)`` and
+  ``sum k^2 = pi sigma^2 blur_{sigma/sqrt 2}(M)`` (``M`` = red-site mask), so
+  ``A(x) / 2 = blur_sigma(M r)(x) / blur_{sigma/sqrt 2}(M)(x)``: :func:`bayer_matched_filter`.
+  For ``M = 1`` this is the mono pre-filter, so both paths share thresholds. The red sites of the
+  demosaiced frame hold the raw values (OpenCV keeps the measured samples), so this works from
+  the saved RGB image.
+* **First hit and continuity.** A dot lies where its laser ray first meets the wall. Light that the
+  (polished) wall reflects specularly lights other wall points farther on; their images, and the
+  light tracer's speckle, fall anywhere on the band, and may be brighter than the dot. Along the
+  band, image radius grows monotonically with range (``sign``): the first hit is the candidate of
+  least range. Around the ring the wall is continuous, so a dot's band radius varies smoothly
+  from emitter to emitter (a step only where the wall opens, at a branch or crack): a running
+  median over neighbouring emitters (edge preserving) is the reference each dot is chosen against.
+
+Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of the median)
+-----------------------------------------------------------------------------------------------
+1. Profile: the maximum of the filtered band per emitter and 1-px radial bin (band pixels are
+   sorted by emitter and radius: one ``maximum.reduceat``).
+2. Candidates: local maxima of the profile above the detection threshold; the ``candidates``
+   strongest per emitter, after suppressing maxima within ``peak_window_px`` of a stronger one.
+3. Initial pick: the strong candidate (>= ``strong_rel`` x that emitter's strongest) of least range.
+4. Reference: circular running median of the picked radii over ``window`` emitters in angle order.
+5. Final pick: the strongest candidate within ``continuity_px`` of the reference; where there is
+   none (the wall steps: an opening), the initial pick stands.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+BAYER_RED_OFFSET = {"RGGB": (0, 0), "BGGR": (1, 1), "GRBG": (1, 0), "GBRG": (0, 1)}  # (x, y) of the R site in the 2x2 tile
+
+
+def red_site_mask(shape, pattern: str, x0: int = 0, y0: int = 0) -> np.ndarray:
+    """(h, w) float32 mask, 1 on the red sites of a ``pattern`` mosaic, for a crop at (x0, y0)."""
+    ox, oy = BAYER_RED_OFFSET[pattern]
+    h, w = shape
+    ys = (np.arange(h) + y0 - oy) % 2 == 0
+    xs = (np.arange(w) + x0 - ox) % 2 == 0
+    return (ys[:, None] & xs[None, :]).astype(np.float32)
+
+
+def bayer_matched_filter(red: np.ndarray, mask: np.ndarray, sigma_px: float, den: np.ndarray | None = None) -> np.ndarray:
+    """Half the least-squares amplitude of a Gaussian spot (sigma ``sigma_px``) at every pixel,
+    from the red sites only: ``blur_sigma(M r) / blur_{sigma/sqrt 2}(M)`` (see the module doc).
+
+    ``red``: the red channel minus its background (float32); ``den``: the precomputed denominator.
+    """
+    num = cv2.GaussianBlur(red * mask, (0, 0), sigma_px)
+    if den is None:
+        den = bayer_denominator(mask, sigma_px)
+    return num / den
+
+
+def bayer_denominator(mask: np.ndarray, sigma_px: float) -> np.ndarray:
+    return np.maximum(cv2.GaussianBlur(mask, (0, 0), sigma_px / np.sqrt(2.0)), 1e-6).astype(np.float32)
+
+
+def range_sign(geo) -> np.ndarray:
+    """(n,) +1 where a dot's band radius grows with range along its laser ray, -1 where it shrinks
+    (cached on the geometry)."""
+    s = getattr(geo, "_dots_range_sign", None)
+    if s is None:
+        t0 = 0.05
+        c = geo.centre
+        ok = np.ones(geo.n, bool)
+        r = []
+        for t in (t0, t0 + 0.01):
+            P = geo.o + t * geo.l
+            front = (P - geo.C) @ geo.R[:, 2] > 1e-9
+            ok &= front
+            q = np.full((geo.n, 2), np.nan)
+            if front.any():
+                q[front] = geo.project(P[front])
+            r.append(np.hypot(q[:, 0] - c[0], q[:, 1] - c[1]))
+        s = np.where(ok & (r[1] < r[0]), -1.0, 1.0)
+        geo._dots_range_sign = s
+    return s
+
+
+def _circular_nanmedian(x: np.ndarray, order: np.ndarray, window: int) -> np.ndarray:
+    """Running median of ``x`` (n,) over ``window`` neighbours in circular ``order``, NaN ignored."""
+    n = len(x)
+    h = max(1, window // 2)
+    xs = x[order]
+    idx = (np.arange(n)[:, None] + np.arange(-h, h + 1)[None, :]) % n
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            med = np.nanmedian(xs[idx], axis=1)
+    out = np.empty(n)
+    out[order] = med
+    return out
+
+
+def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
+    """The ``n_keep`` strongest local maxima of each emitter's band profile above ``thr``.
+
+    Returns ``rho`` (n, n_keep) band radius (NaN where none) and ``amp`` (n, n_keep) filtered value
+    (-inf where none), strongest first.
+    """
+    n = geo.n
+    e, rho = geo.band_emitter, geo.band_rho
+    bins = getattr(geo, "_dots_bins", None)
+    if bins is None:
+        key = e.astype(np.int64) * (int(geo.key_scale) + 2) + np.floor(rho).astype(np.int64)
+        st = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        be = e[st]
+        brho = np.bincount(np.repeat(np.arange(len(st)), np.diff(np.r_[st, len(key)])), rho, minlength=len(st)) / np.diff(np.r_[st, len(key)])
+        same_l = np.r_[False, be[1:] == be[:-1]]
+        same_r = np.r_[be[:-1] == be[1:], False]
+        bins = (st, be, brho, same_l, same_r)
+        geo._dots_bins = bins
+    st, be, brho, same_l, same_r = bins
+    p = np.maximum.reduceat(v, st)
+    left = np.where(same_l, np.r_[-np.inf, p[:-1]], -np.inf)
+    right = np.where(same_r, np.r_[p[1:], -np.inf], -np.inf)
+    is_max = (p >= left) & (p > right) & (p > thr)
+    ci = np.flatnonzero(is_max)
+    ce, cr, ca = be[ci], brho[ci], p[ci]
+    # strongest first within each emitter, then keep a few more than needed for suppression
+    o = np.lexsort((-ca, ce))
+    ce, cr, ca = ce[o], cr[o], ca[o]
+    K = 2 * n_keep
+    start = np.searchsorted(ce, np.arange(n))
+    rank = np.arange(len(ce)) - start[ce]
+    keep = rank < K
+    R = np.full((n, K), np.nan)
+    A = np.full((n, K), -np.inf)
+    R[ce[keep], rank[keep]] = cr[keep]
+    A[ce[keep], rank[keep]] = ca[keep]
+    # non-maximum suppression: a maximum within sep_px of a stronger one of the same emitter is its shoulder
+    d = np.abs(R[:, :, None] - R[:, None, :])
+    stronger = np.tri(K, K, -1, dtype=bool)[None]  # j < i is stronger (sorted)
+    sup = np.any((d < sep_px) & stronger, axis=2)
+    A = np.where(sup, -np.inf, A)
+    R = np.where(sup, np.nan, R)
+    o = np.argsort(-A, axis=1, kind="stable")[:, :n_keep]
+    return np.take_along_axis(R, o, 1), np.take_along_axis(A, o, 1)
+
+
+def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, window: int, tol_px: float,
+           iterations: int = 2):
+    """Pick one candidate per emitter by first hit and continuity (module doc, steps 3-5).
+
+    Returns ``rho`` (n,) (NaN: no candidate) and ``amp`` (n,) (-inf: none).
+    """
+    n = geo.n
+    valid = np.isfinite(R)
+    if not valid.any():
+        return np.full(n, np.nan), np.full(n, -np.inf)
+    ex = A - bg
+    top = np.max(np.where(valid, ex, -np.inf), axis=1)
+    strong = valid & (ex >= strong_rel * top[:, None])
+    key = range_sign(geo)[:, None] * R  # grows with range along the laser ray
+    kk = np.where(strong, key, np.inf)
+    first = np.argmin(kk, axis=1)
+    has = np.isfinite(kk[np.arange(n), first])
+    pick = np.where(has, first, 0)
+    rows = np.arange(n)
+    pick_rho = np.where(has, R[rows, pick], np.nan)
+    for _ in range(iterations):
+        ref = _circular_nanmedian(pick_rho, geo.phi_order, window)
+        near = valid & (np.abs(R - ref[:, None]) <= tol_px)
+        an = np.where(near, A, -np.inf)
+        best = np.argmax(an, axis=1)
+        ok = np.isfinite(an[rows, best])
+        pick = np.where(ok, best, np.where(has, first, 0))
+        pick_rho = np.where(ok | has, R[rows, pick], np.nan)
+    amp = np.where(np.isfinite(pick_rho), A[rows, pick], -np.inf)
+    return pick_rho, amp
+
