@@ -60,6 +60,16 @@ class Detection:
         For a dent (``diameter_change`` with a local inward run): its depth, mm.
     crack_width_mm : float or None
         For a ``crack``: its extent around the wall, mm (to the ring's beam or dot spacing).
+    axis_offset_mm : (float, float) or None
+        The robot's offset from the pipe axis, (left, up) in mm across the pipe, as
+        ``trajectory.offset_m`` moves it (pose-aware detectors: a cylinder fitted to the wall points).
+    axis_tilt_deg : (float, float) or None
+        The robot's tilt against the pipe axis, (yaw to the left, pitch nose down) in degrees, as
+        ``trajectory.tilt_deg``. From one ring of beams it is only weakly observable (see
+        :func:`pipescan.detect.sectors.fit_pipe_pose`); ``details['tilt_sigma_deg']`` is its
+        standard error.
+    bend_angle_deg : float or None
+        For a bend: the estimated turn of the pipe, degrees, where the detector can tell.
     details : dict
         Method-specific debugging values (never needed to use the label).
     """
@@ -73,6 +83,9 @@ class Detection:
     sides: tuple = ()
     dent_depth_mm: float | None = None
     crack_width_mm: float | None = None
+    axis_offset_mm: tuple | None = None
+    axis_tilt_deg: tuple | None = None
+    bend_angle_deg: float | None = None
     details: dict = field(default_factory=dict)
 
     def __post_init__(self):

@@ -105,24 +105,36 @@ class BeamResidualDetector(Detector):
             b = self._bases[key] = Basis(phi)
         return b
 
+    @staticmethod
+    def hit_points(f: dict, code) -> np.ndarray:
+        """Each beam's wall point ``origin + t dir`` in the robot frame, (n, 3) m (NaN where the
+        beam has no valid range)."""
+        ring = f["ring"]
+        t = f["range_m"] if code is None else np.where(code == VALID, f["range_m"], np.nan)
+        return ring.origins() + t[:, None] * ring.directions()
+
+    def _analyse(self, f: dict, code, axis=None) -> dict:
+        ring = f["ring"]
+        pts = self.hit_points(f, code) if self.config.pose_fit else None
+        return analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm,
+                       basis=self._basis(f["phi"]), points=pts, axis=axis)
+
     def analyse(self, frame) -> dict:
         f = validate_range_frame(frame)
-        ring = f["ring"]
-        code = self.codes(f)
-        return analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm, basis=self._basis(f["phi"]))
+        return self._analyse(f, self.codes(f))
 
-    def detect(self, frame):
+    def detect(self, frame, axis=None):
+        """The :class:`Detection` of one range frame. ``axis``: a pipe axis held from earlier frames
+        (:func:`pipescan.detect.sectors.held_axis`), judged against instead of a fit."""
         f = validate_range_frame(frame)
-        if (f["status"] == "valid").all():  # the common straight frame: a quick test first
+        if axis is None and (f["status"] == "valid").all():  # the common straight frame: a quick test first
             straight = self._straight_one(f["range_m"], f["no_return"], f["ring"])
             if straight is not None:
-                det = self._straight_detection(*straight, len(f["range_m"]), f["ring"])
+                det = self._straight_detection(*straight, len(f["range_m"]), f["ring"], self._linear_offset(f["range_m"][None], f["phi"], f["ring"])[0])
                 if self.verbose:
                     self.say(f"{det.label} sides={det.sides} D={det.diameter_mm} mm d={det.distance_m} m conf={det.confidence:.2f}")
                 return det
-        ring = f["ring"]
-        res = analyse(f["phi"], f["range_m"], self.codes(f), ring.radius_m, ring.alpha, self.config,
-                      self.config.nominal_diameter_mm, basis=self._basis(f["phi"]))
+        res = self._analyse(f, self.codes(f), axis)
         det = to_detection(res, method=self.name)
         self.say(f"{det.label} sides={det.sides} D={det.diameter_mm} mm d={det.distance_m} m conf={det.confidence:.2f}")
         return det
@@ -166,11 +178,21 @@ class BeamResidualDetector(Detector):
             fast &= ~((np.abs(T - t_nom) <= tol_t).sum(1) > close.sum(1))
         return fast, 2e3 * (ring.radius_m + t_ref * sa), t_ref
 
-    def _straight_detection(self, D, t_ref, n, ring):
+    def _linear_offset(self, T, phi, ring) -> np.ndarray:
+        """(K, 2) robot offsets (left, up), mm, of K frames of ranges (K, n) from the first Fourier
+        harmonic of the radial wall distances, ``rho = R - cy cos(phi) + cz sin(phi)`` (the bore's
+        centre at ``(cy, cz)``): the pose of a plainly straight frame (every beam within ``tol_mm``
+        of one range, so the robot is within about ``tol_mm`` of the axis; its tilt is not fitted)."""
+        rho = (ring.radius_m + T * math.sin(ring.alpha)) * 1e3
+        coef = rho @ self._basis(phi).pinv[1:3].T
+        return np.stack([coef[:, 0], -coef[:, 1]], 1)
+
+    def _straight_detection(self, D, t_ref, n, ring, offset=None):
         from .sectors import _no_runs
 
         r = {"label": "unknown", "confidence": 0.0, "diameter_mm": D, "distance_m": None, "side": None, "angle_deg": None,
-             "sides": (), "runs": [], "n_valid": n, "t_ref_m": t_ref, "n_ok": n, "reference": "median"}
+             "sides": (), "runs": [], "n_valid": n, "t_ref_m": t_ref, "n_ok": n, "reference": "median",
+             "linear_offset_mm": None if offset is None else (float(offset[0]), float(offset[1]))}
         cfg = self.config
         return to_detection(_no_runs(r, D, cfg.nominal_diameter_mm, cfg, 1.0, t_ref * np.cos(ring.alpha)), method=self.name)
 
@@ -190,7 +212,8 @@ class BeamResidualDetector(Detector):
         T = np.stack([p["range_m"] for p in parsed])
         allv = np.array([bool((p["status"] == "valid").all()) for p in parsed])
         fast, D, t_ref = self._straight_test(T, np.array([p["no_return"] for p in parsed]), allv, ring)
-        return [self._straight_detection(float(D[i]), float(t_ref[i]), n, ring) if fast[i] else self.detect(fr)
+        off = self._linear_offset(T, parsed[0]["phi"], ring) if fast.any() else None
+        return [self._straight_detection(float(D[i]), float(t_ref[i]), n, ring, off[i]) if fast[i] else self.detect(fr)
                 for i, fr in enumerate(frames)]
 
     def calibrate(self, frames) -> None:

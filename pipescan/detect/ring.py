@@ -557,7 +557,9 @@ class RingDetector(Detector):
             code[~found & unseen] = IGNORE
         return code
 
-    def detect(self, frame):
+    def detect(self, frame, axis=None):
+        """The :class:`Detection` of one camera frame. ``axis``: a pipe axis held from earlier
+        frames (:func:`pipescan.detect.sectors.held_axis`), judged against instead of a fit."""
         m = self.measure(frame)
         cfg = self.config
         ring = m["geometry"].ring
@@ -566,12 +568,15 @@ class RingDetector(Detector):
             self.say("Decision Making Required")
             return det
         code = self._codes(m)
-        res = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, cfg, cfg.nominal_diameter_mm, order=m["geometry"].phi_order)
+        W = m["wall_points"]
+        res = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, cfg, cfg.nominal_diameter_mm, order=m["geometry"].phi_order,
+                      points=W if cfg.pose_fit else None, axis=axis)
         extra = {"method": self.name, "n_dots": m["n_dots"], "circle": m.get("circle"), "ellipse": m.get("ellipse"), "range_m": m["range_m"], **m["stats"]}
         if "beam_class" in res:
             okm = res["beam_class"] == OK
-            W = m["wall_points"]
-            if okm.sum() >= 3:
+            if not res.get("reference", "").startswith("pose") and okm.sum() >= 3:
+                # on the robot axis: 2 x the mean radial distance of the straight-wall points
+                # (with a pose fit the diameter is the fitted cylinder's)
                 rad = np.hypot(W[okm, 1], W[okm, 2])
                 res["diameter_mm"] = 2e3 * float(rad.mean())
             extra["profile"] = self.profile(W, res, cfg)
@@ -581,11 +586,20 @@ class RingDetector(Detector):
 
     @staticmethod
     def profile(W: np.ndarray, res: dict, cfg) -> dict | None:
-        """Ellipse fit to the wall points on the ring plane: Dmax, Dmin (mm), ovality, dent depth."""
+        """Ellipse fit to the wall points on the ring plane: Dmax, Dmin (mm), ovality, dent depth.
+
+        With a fitted pipe pose (``res['pose']``) each point is first taken relative to the fitted
+        axis at its own station (``P - (q + a x / a_x)``), so a decentred or tilted robot does not
+        read as an oval or dented bore; ``centre_mm`` is then relative to the fitted axis."""
         v = np.isfinite(W[:, 0]) & (res["beam_class"] != 1)
         if v.sum() < 6:
             return None
-        yz = (W[v][:, 1:] * 1e3).astype(np.float32)
+        pose = res.get("pose")
+        Wv = W[v]
+        if pose is not None and pose.get("ok") and res.get("reference", "").startswith("pose"):
+            q, a = pose["point_m"], pose["direction"]
+            Wv = Wv - (q + np.outer(Wv[:, 0] / a[0], a))
+        yz = (Wv[:, 1:] * 1e3).astype(np.float32)
         (cy, cz), (a, b), _ang = cv2.fitEllipseDirect(yz)
         dmax, dmin = max(a, b), min(a, b)
         dnom = cfg.nominal_diameter_mm or res["diameter_mm"]
@@ -612,7 +626,8 @@ class RingDetector(Detector):
                 raise ConfigError("ring calibrate", "frames", f"{m['n_dots']} dots", "straight-pipe frames with visible dots")
             ring = m["geometry"].ring
             code = self._codes(m)
-            r = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, self.config, None)
+            r = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, self.config, None,
+                        points=m["wall_points"] if self.config.pose_fit else None)
             if r["diameter_mm"] is None:
                 raise ConfigError("ring calibrate", "frames", r.get("reason"), "straight-pipe frames")
             D.append(r["diameter_mm"])

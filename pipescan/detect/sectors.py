@@ -71,6 +71,20 @@ class SectorThresholds:
     ovality_max_shift_mm: float
     nominal_diameter_mm: float | None
     noise_k: float
+    # the pipe-pose fit (fit_pipe_pose): on/off, mm, degrees, fractions
+    pose_fit: bool
+    pose_gate_mm: float
+    pose_init_gate_mm: float
+    pose_huber_mm: float
+    pose_noise_mm: float
+    pose_tilt_prior_deg: float
+    pose_min_inlier_frac: float
+    pose_max_gap_deg: float
+    pose_max_offset_mm: float
+    pose_max_tilt_deg: float
+    pose_iterations: int
+    pose_tilt_k: float
+    pose_min_gain_frac: float
 
 from ..labels import side_of_angle
 
@@ -137,7 +151,8 @@ class Basis:
         self.pinv = np.linalg.pinv(self.A)
 
 
-def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None, order=None, basis: Basis | None = None) -> dict:
+def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None, order=None, basis: Basis | None = None,
+            points: np.ndarray | None = None, axis=None) -> dict:
     """Classify one ring of ranges.
 
     Parameters
@@ -159,12 +174,37 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
         ``argsort(phi)``, if the caller has it cached.
     basis : Basis, optional
         Cached :class:`Basis` of ``phi`` (speed).
+    points : (n, 3) float, optional
+        Each beam's wall point in the robot frame, m (``origin + t dir``, or a triangulated dot).
+        With them and ``cfg.pose_fit``, the wall reference is a cylinder fitted to the points
+        (:func:`fit_pipe_pose`) instead of a bore centred on the robot axis: the residuals are each
+        point's radial deviation from it and the diameter is its diameter. When the fit fails its
+        guards, the analysis falls back to the robot axis (``pose_reason`` says why).
+    axis : (point, direction), optional
+        A held pipe axis (see :func:`fit_pipe_pose`): judge the wall against it instead of fitting.
+        Without one, where the fitted pose reads an opening with no inward run opposite
+        (``t_junction``) but the robot axis reads a bend to that side, the label is the bend
+        (``details['pose_ambiguous']``): a single frame cannot tell a bend's inside from an offset,
+        and a centred robot is the prior.
 
     Returns
     -------
     dict with ``label``, ``confidence``, ``diameter_mm``, ``distance_m``, ``side``, ``angle_deg``,
-    ``sides``, ``runs`` (list of dicts), ``residual_mm`` (n,), ``beam_class`` (n,), ``t_ref_m``.
+    ``sides``, ``runs`` (list of dicts), ``residual_mm`` (n,), ``beam_class`` (n,), ``t_ref_m``,
+    and with ``points``: ``pose`` (the :func:`fit_pipe_pose` result, or None).
     """
+    res = _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm, order, basis, points, axis)
+    if axis is None and res["label"] == "t_junction" and str(res.get("reference", "")).startswith("pose"):
+        flat = _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm, order, basis)
+        if flat["label"].startswith("bend_") and flat["side"] in res["sides"]:
+            flat["pose"] = res["pose"]
+            flat["pose_ambiguous"] = f"bend_{flat['side']} on the robot axis, t_junction against the fitted pipe"
+            return flat
+    return res
+
+
+def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None, basis=None, points=None, axis=None) -> dict:
+    """:func:`analyse` without the bend-or-offset check."""
     n = len(t)
     sa, ca = float(np.sin(alpha)), float(np.cos(alpha))
     if code is None:
@@ -180,6 +220,8 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
         out["reason"] = f"only {nv} of {n} beams valid"
         return out
     tv = t if all_valid else t[valid]
+    # hypothesis 1: the bore centred on the robot axis (its range from the median of the ranges, or
+    # the calibrated bore's)
     k = nv // 2
     part = np.partition(tv, k)
     t_ref = float(part[k]) if nv % 2 else 0.5 * float(part[k] + part[:k].max())
@@ -193,10 +235,35 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
         # second hypothesis: the wall is where the calibrated bore puts it (wins when more beams
         # agree with it, e.g. in a cross where most beams see openings)
         t_nom = (nominal_diameter_mm / 2e3 - r0) / sa
-        if int(np.count_nonzero(np.abs(tv - t_nom) <= tol_t)) > n_close:
-            t_ref = t_nom
+        n_nom = int(np.count_nonzero(np.abs(tv - t_nom) <= tol_t))
+        if n_nom > n_close:
+            t_ref, n_close = t_nom, n_nom
             out["reference"] = "nominal"
     res_mm = (t - t_ref) * (sa * 1e3)
+    # hypothesis 2: a cylinder fitted to the wall points (a decentred or tilted robot). It has five
+    # more parameters, so it must earn them: it wins when it puts at least pose_min_gain_frac of
+    # the beams more on the wall (a feature's tails pull the fit; a held axis always wins)
+    if points is not None and getattr(cfg, "pose_fit", False):
+        pose = fit_pipe_pose(points, np.ones(n, bool) if all_valid else valid, phi, cfg, axis=axis)
+        out["pose"] = pose
+        if not pose["ok"]:
+            out["pose_reason"] = pose["reason"]
+        else:
+            res_p = pose["residual_mm"]
+            R = pose["radius_m"]
+            ref = "pose"
+            n_pose = int(np.count_nonzero(np.abs(res_p) <= cfg.tol_mm))
+            if nominal_diameter_mm is not None:
+                dn = (R - nominal_diameter_mm / 2e3) * 1e3
+                n_pn = int(np.count_nonzero(np.abs(res_p + dn) <= cfg.tol_mm))
+                if n_pn > n_pose:
+                    res_p, R, n_pose, ref = res_p + dn, nominal_diameter_mm / 2e3, n_pn, "pose+nominal"
+            if axis is not None or n_pose >= n_close + cfg.pose_min_gain_frac * n:
+                res_mm = res_p.copy()
+                t_ref = (R - r0) / sa
+                out["reference"] = ref
+            else:
+                out["pose_reason"] = f"the robot axis puts {n_close} beams on the wall, the fitted pipe {n_pose}"
     cls = np.full(n, NEUTRAL, dtype=np.int8)
     cls[np.abs(res_mm) <= cfg.tol_mm] = OK
     cls[res_mm > cfg.far_mm] = FAR
@@ -217,7 +284,8 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
         return _no_runs(out, diameter_mm, nominal_diameter_mm, cfg, 1.0, t_ref * ca)
     # a smooth whole-ring profile (Fourier terms up to 2 theta of the radial wall position) is an
     # oval bore, not a set of features
-    rho = (r0 + tv * sa) * 1e3
+    # radial wall positions about the reference axis (the robot's, or the fitted pipe's)
+    rho = diameter_mm / 2 + (res_mm if all_valid else res_mm[valid])
     if all_valid and basis is not None:
         A = basis.A
         coef = basis.pinv @ rho
@@ -335,12 +403,22 @@ def to_detection(res: dict, **details):
     from .base import Detection
 
     d = {k: res[k] for k in ("runs", "n_valid") if k in res}
-    for k in ("reason", "reason_kind", "reference", "t_ref_m", "n_ok", "dent_depth_mm", "fourier"):
+    for k in ("reason", "reason_kind", "reference", "t_ref_m", "n_ok", "dent_depth_mm", "fourier", "pose_ambiguous", "pose_reason"):
         if k in res and res[k] is not None:
             d[k] = res[k]
     if "beam_class" in res:
         d["beam_class"] = res["beam_class"]
         d["residual_mm"] = res["residual_mm"]
+    pose = res.get("pose")
+    offset = tilt = None
+    if pose is not None:
+        d["pose"] = {k: pose[k] for k in ("ok", "reason", "model", "cylinder_reason", "radius_m", "offset_mm", "tilt_deg", "tilt_sigma_deg",
+                                          "rms_mm", "n_inliers", "point_m", "direction") if k in pose}
+        if pose["ok"]:
+            offset, tilt = tuple(pose["offset_mm"]), tuple(pose["tilt_deg"])
+            d["tilt_sigma_deg"] = pose["tilt_sigma_deg"]
+    elif res.get("linear_offset_mm") is not None:
+        offset = tuple(res["linear_offset_mm"])
     d.update(details)
     prof = details.get("profile") or {}
     dent = res.get("dent_depth_mm")
@@ -356,6 +434,9 @@ def to_detection(res: dict, **details):
         sides=res["sides"],
         dent_depth_mm=None if dent is None else float(dent),
         crack_width_mm=res.get("crack_width_mm"),
+        axis_offset_mm=offset,
+        axis_tilt_deg=tilt,
+        bend_angle_deg=res.get("bend_angle_deg"),
         details=d,
     )
 
@@ -377,6 +458,257 @@ def calibrated(floor: SectorThresholds, diameters_mm, residuals_mm, n_frames: in
         far_mm=max(floor.far_mm, 1.5 * k * sigma),
         near_mm=max(floor.near_mm, 1.5 * k * sigma),
         obstacle_mm=max(floor.obstacle_mm, 3 * k * sigma),
+        pose_noise_mm=max(floor.pose_noise_mm, sigma),
         **change,
     )
     return cfg, sigma
+
+
+# --------------------------------------------------------------------------- pipe pose
+
+
+def held_axis(detection):
+    """The fitted axis ``(point, direction)`` of a :class:`~pipescan.detect.base.Detection` (from
+    its ``details['pose']``), to hold through the next frames; None where it has none."""
+    p = (detection.details or {}).get("pose") or {}
+    if not p.get("ok") or p.get("point_m") is None:
+        return None
+    return np.asarray(p["point_m"], float), np.asarray(p["direction"], float)
+
+
+def robot_pose_from_axis(q: np.ndarray, a: np.ndarray):
+    """The robot's pose in the pipe from the pipe axis seen in the robot frame.
+
+    ``q`` (3,) a point of the axis, ``a`` (3,) its unit direction (``a[0] > 0``). The robot frame is
+    the pipe frame turned by ``Rz(yaw) Ry(pitch)`` (yaw to the left, pitch nose down) and moved by
+    ``(0, left, up)`` (:func:`pipescan.trajectory.robot_pose`), so ``a = Ry(pitch)^T Rz(yaw)^T x``
+    ``= (cos p cos y, -sin y, sin p cos y)``. Returns ``offset_m`` (left, up): the ring centre's
+    offset from the axis across the pipe, and ``tilt_rad`` (yaw, pitch)."""
+    yaw = float(np.arcsin(np.clip(-a[1], -1.0, 1.0)))
+    pitch = float(np.arctan2(a[2], a[0]))
+    w = -(q - (q @ a) * a)  # from the axis to the ring centre, robot frame, perpendicular to a
+    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]]) @ np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    wp = R @ w
+    return (float(wp[1]), float(wp[2])), (yaw, pitch)
+
+
+def _axis_distance(P, cy, cz, ay, az):
+    """Distance of points P (m, 3) from the line through (0, cy, cz) along (1, ay, az), the
+    perpendicular vectors' parts, and what the Jacobian needs."""
+    wy, wz = P[:, 1] - cy, P[:, 2] - cz
+    wx = P[:, 0]
+    n2 = 1.0 + ay * ay + az * az
+    s = (wx + ay * wy + az * wz) / n2  # (w . a) / |a|^2
+    vx, vy, vz = wx - s, wy - s * ay, wz - s * az
+    d = np.sqrt(vx * vx + vy * vy + vz * vz)
+    return d, s, vy, vz
+
+
+def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_guess_m: float | None = None, axis=None) -> dict:
+    """Robust cylinder fit to wall points: the pipe's axis and radius as the robot sees them.
+
+    Model
+    -----
+    The wall is a cylinder of radius ``R`` whose axis crosses the ring plane ``x = 0`` at
+    ``(0, cy, cz)`` with direction ``(1, ay, az)`` (robot frame, metres). Each wall point ``P_i``
+    (the hit of beam ``i``: ``origin_i + t_i dir_i``, or a triangulated dot) has the residual
+    ``r_i = dist(P_i, axis) - R``: its radial deviation from the fitted bore, which a feature changes
+    and a decentred robot does not.
+
+    Observability. All the points of one ring lie near one axial station ``x0 = t0 cos(alpha)``
+    ahead of the ring. To first order a tilt ``a`` moves the bore there by ``a x0``, exactly as an
+    offset does: only ``c + a x0`` (the apparent offset at the station) and ``R`` are determined.
+    The tilt shows only in second order, through the spread of the points' axial positions
+    (``x_i = x0 + (c + a x0).u_i / tan(alpha)``: a decentred robot's beams meet the wall at
+    different stations) and the ellipticity of a tilted section (``R a^2 / 2``). So the fit puts a
+    Gaussian prior of ``pose_tilt_prior_deg`` on the tilt (a Tikhonov row of weight
+    ``pose_noise_mm / prior``): where the data cannot tell, the tilt stays near 0 and the offset is
+    the apparent one; its standard error ``tilt_sigma_deg`` (from the Gauss-Newton covariance, at a
+    wall-point noise of ``pose_noise_mm``) says how far to trust it.
+
+    Fit. Start from a circle through the points (the first Fourier harmonic of the radial
+    distances from the robot axis, on points within ``pose_init_gate_mm`` of their median). Stage 1:
+    Gauss-Newton for the circle at the station (cy, cz, R; axis along the robot's) with Huber
+    weights (scale ``pose_huber_mm``) on the points within a gate that shrinks from
+    ``pose_init_gate_mm / 2`` to ``pose_gate_mm`` (features, openings, dents, a branch's far wall
+    drop out). Stage 2: the full cylinder (with the tilt prior) on the stage-1 inliers only, up to
+    ``pose_iterations`` steps, so that points far along a branch cannot tilt the axis.
+
+    Model choice. The tilted cylinder is kept only when its tilt is at least ``pose_tilt_k`` times
+    its standard error and it does not move the bore at the station (``c + a x0``) by more than the
+    inlier gate from the circle's; else the result is the stage-1 circle (``model: circle``: tilt
+    taken as 0, the offset is the apparent one at the station, ``tilt_deg`` (0, 0)).
+
+    Guards (``ok`` False, with ``reason``, when any fails; the caller then analyses against the
+    robot axis as before): at least ``pose_min_inlier_frac`` of the beams are inliers, and at
+    least 5; no gap between inliers around the ring wider than ``pose_max_gap_deg`` (a fit on one
+    side of the ring can swallow a bend); the offset at most ``pose_max_offset_mm`` and the tilt at
+    most ``pose_max_tilt_deg``; a well-conditioned normal matrix.
+
+    Parameters
+    ----------
+    P : (n, 3) float
+        Wall points in the robot frame, m (rows where ``valid`` is False are ignored).
+    valid : (n,) bool
+    phi : (n,) float
+        Beam angles around the robot axis, rad (for the gap guard and the initial circle).
+    cfg : object with the ``pose_*`` attributes of :class:`SectorThresholds` (and ``tol_mm``).
+    r_guess_m : float, optional
+        Radius to start from (else the median radial distance).
+    axis : (point (3,), direction (3,)), optional
+        A held axis (robot frame), e.g. :func:`held_axis` of the last straight frame's detection:
+        then only ``R`` is fitted (``model: held``). One frame cannot tell the start of a bend from
+        a decentred robot (both shift the wall at the station to first order; the fit would take
+        the inside of the bend for an offset), while the robot's pose in the pipe changes slowly:
+        a tracker holds the pose fitted on straight frames through a feature.
+
+    Returns
+    -------
+    dict with ``ok``, ``reason``, ``radius_m``, ``point_m`` (3,), ``direction`` (3,),
+    ``offset_mm`` (left, up), ``tilt_deg`` (yaw, pitch), ``tilt_sigma_deg``, ``residual_mm`` (n,)
+    (NaN where not valid), ``inliers`` (n,) bool, ``rms_mm``, ``n_inliers``.
+    """
+    n = len(P)
+    out = {"ok": False, "reason": None}
+    iv = np.flatnonzero(valid)
+    if len(iv) < max(5, cfg.pose_min_inlier_frac * n):
+        out["reason"] = f"{len(iv)} valid beams"
+        return out
+    Q = P[iv]
+    ph = phi[iv]
+    gate = max(cfg.pose_gate_mm, 2 * cfg.tol_mm) * 1e-3  # calibration may widen tol_mm beyond the gate
+    noise = cfg.pose_noise_mm * 1e-3
+    if axis is not None:
+        # a held axis (from earlier frames): only the radius is fitted, on the points near it
+        q, a = np.asarray(axis[0], float), np.asarray(axis[1], float)
+        a = a / np.linalg.norm(a)
+        q = q - a * (q[0] / a[0])
+        d = _axis_distance(Q, q[1], q[2], a[1] / a[0], a[2] / a[0])[0]
+        med = float(np.median(d))
+        near = np.abs(d - med) <= gate
+        R = float(d[near].mean()) if near.any() else med
+        out = _pose_result(np.array([q[1], q[2], a[1] / a[0], a[2] / a[0], R]), None, "held", Q, iv, n, phi, gate, noise, cfg)
+        return out
+    # initial circle: rho(phi) = R + c.u(phi), u = (0, -cos, sin): rho = R - cy cos + cz sin
+    rho = np.hypot(Q[:, 1], Q[:, 2])
+    med = float(np.median(rho)) if r_guess_m is None else float(r_guess_m)
+    sel = np.abs(rho - med) <= cfg.pose_init_gate_mm * 1e-3
+    if sel.sum() < 5:
+        out["reason"] = "no common wall to start from"
+        return out
+    cph, sph = np.cos(ph), np.sin(ph)
+    A = np.stack([np.ones(int(sel.sum())), -cph[sel], sph[sel]], 1)
+    R, cy, cz = np.linalg.lstsq(A, rho[sel], rcond=None)[0]
+    lam2 = (noise / np.deg2rad(cfg.pose_tilt_prior_deg)) ** 2  # Tikhonov weight (tilt prior)
+    hub = max(cfg.pose_huber_mm, 0.5 * cfg.tol_mm) * 1e-3
+    x = np.array([cy, cz, 0.0, 0.0, R])
+    # stage 1: a circle at the ring's station (axis along the robot's), graduated gate: it finds
+    # the inliers (features, openings and a branch's far wall drop out). Stage 2: the full pose on
+    # those inliers only, so that points far along a branch or round a bend cannot tilt the axis.
+    init = cfg.pose_init_gate_mm * 1e-3
+    gates = [max(gate, init / 2), max(gate, init / 8), max(gate, init / 32), 2 * gate, gate, gate]
+    n_it = max(1, cfg.pose_iterations)
+    schedule = [(g, (0, 1, 4)) for g in gates] + [(gate, (0, 1, 2, 3, 4))] * n_it
+    H = None
+    use = np.ones(len(Q), bool)
+    for it, (g, free) in enumerate(schedule):
+        d, s, vy, vz = _axis_distance(Q, *x[:4])
+        r = d - x[4]
+        ar = np.abs(r)
+        if len(free) == 3:
+            use = ar <= g  # stage 1 re-selects; stage 2 keeps the stage-1 inliers
+        wts = np.where(use, np.where(ar <= hub, 1.0, hub / np.maximum(ar, 1e-15)), 0.0)
+        if np.count_nonzero(wts) < 5:
+            out["reason"] = "too few inliers during the fit"
+            return out
+        inv = 1.0 / np.maximum(d, 1e-12)
+        # d/dc = -v_perp / d ; d/da from d^2 = |w|^2 - (w.a)^2/|a|^2 (a = (1, ay, az) unnormalised)
+        J = np.empty((len(Q), 5))
+        J[:, 0] = -vy * inv
+        J[:, 1] = -vz * inv
+        J[:, 2] = -s * vy * inv
+        J[:, 3] = -s * vz * inv
+        J[:, 4] = -1.0
+        Jf = J[:, free]
+        Jw = Jf * wts[:, None]
+        Hf = Jw.T @ Jf
+        gvec = Jw.T @ r
+        if len(free) == 5:
+            Hf[2, 2] += lam2
+            Hf[3, 3] += lam2
+            gvec[2] += lam2 * x[2]
+            gvec[3] += lam2 * x[3]
+            H = Hf
+        try:
+            step = -np.linalg.solve(Hf, gvec)
+        except np.linalg.LinAlgError:
+            out["reason"] = "singular normal matrix"
+            return out
+        x[list(free)] += step
+        if it == len(gates) - 1:
+            x1 = x.copy()  # the stage-1 circle
+        if len(free) == 5 and np.abs(step).max() < 1e-8:
+            break
+    cyl = _pose_result(x, H, "cylinder", Q, iv, n, phi, gate, noise, cfg)
+    if cyl["ok"]:
+        # the tilt is weakly observable: it must not move the bore at the ring's own station
+        # (what the first-order data fix) by more than the inlier gate from the circle's
+        x0 = float(np.median(Q[:, 0]))
+        moved = np.hypot(x[0] + x[2] * x0 - x1[0], x[1] + x[3] * x0 - x1[1])
+        tilt = np.hypot(*cyl["tilt_deg"])
+        if moved > gate:
+            cyl["ok"], cyl["reason"] = False, f"the tilted fit moves the bore at the station by {moved * 1e3:.2f} mm"
+        elif tilt < cfg.pose_tilt_k * cyl["tilt_sigma_deg"]:
+            # an insignificant tilt is noise fitted (and it biases R through the section's ellipticity)
+            cyl["ok"], cyl["reason"] = False, f"tilt {tilt:.2f} deg below {cfg.pose_tilt_k:g} x its sigma {cyl['tilt_sigma_deg']:.2f} deg"
+        else:
+            return cyl
+    circ = _pose_result(x1, None, "circle", Q, iv, n, phi, gate, noise, cfg)
+    circ["cylinder_reason"] = cyl["reason"]
+    return circ
+
+
+def _pose_result(x, H, model, Q, iv, n, phi, gate, noise, cfg) -> dict:
+    """The :func:`fit_pipe_pose` result for parameters ``x`` (cy, cz, ay, az, R), with its guards."""
+    out = {"ok": False, "reason": None, "model": model}
+    cy, cz, ay, az, R = (float(v) for v in x)
+    d, s, vy, vz = _axis_distance(Q, cy, cz, ay, az)
+    r = d - R
+    inl = np.abs(r) <= gate
+    res = np.full(n, np.nan)
+    res[iv] = r * 1e3
+    inliers = np.zeros(n, bool)
+    inliers[iv[inl]] = True
+    a = np.array([1.0, ay, az]) / np.sqrt(1.0 + ay * ay + az * az)
+    q = np.array([0.0, cy, cz])
+    off, tilt = robot_pose_from_axis(q, a)
+    tilt_sigma = None  # the circle model does not fit the tilt
+    if H is not None:
+        try:
+            cov = np.linalg.inv(H) * noise * noise
+            tilt_sigma = float(np.rad2deg(np.sqrt(max(cov[2, 2], cov[3, 3]))))
+        except np.linalg.LinAlgError:
+            tilt_sigma = float("inf")
+    ni = int(inl.sum())
+    out.update(radius_m=float(R), point_m=q, direction=a, offset_mm=(1e3 * off[0], 1e3 * off[1]),
+               tilt_deg=(float(np.rad2deg(tilt[0])), float(np.rad2deg(tilt[1]))), tilt_sigma_deg=tilt_sigma,
+               residual_mm=res, inliers=inliers, n_inliers=ni,
+               rms_mm=float(np.sqrt(np.mean(r[inl] ** 2)) * 1e3) if ni else float("nan"))
+    # guards
+    if ni < max(5, cfg.pose_min_inlier_frac * n):
+        out["reason"] = f"{ni} of {n} beams on the fitted bore"
+        return out
+    pin = np.sort(np.mod(phi[inliers], 2 * np.pi))
+    gaps = np.diff(np.append(pin, pin[0] + 2 * np.pi))
+    if np.rad2deg(gaps.max()) > cfg.pose_max_gap_deg:
+        out["reason"] = f"the inliers leave a {np.rad2deg(gaps.max()):.0f} deg gap around the ring"
+        return out
+    if np.hypot(*out["offset_mm"]) > cfg.pose_max_offset_mm or np.rad2deg(np.hypot(*tilt)) > cfg.pose_max_tilt_deg:
+        out["reason"] = "offset or tilt beyond the plausible"
+        return out
+    if H is not None and (not np.isfinite(tilt_sigma) or np.linalg.cond(H) > 1e14):
+        out["reason"] = "ill-conditioned"
+        return out
+    out["ok"] = True
+    return out

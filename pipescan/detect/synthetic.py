@@ -17,6 +17,14 @@ Features (``kind``)
     inward bump of ``dent_depth_m`` on ``side``); ``ovality`` (an elliptical bore, semi-axes
     ``R (1 + e)`` horizontal and ``R (1 - e)`` vertical, ``e = ovality``).
 
+Robot pose in the pipe
+    The features above are described in the *pipe frame*: the robot frame of a robot centred on the
+    axis. ``robot_offset_m = (left, up)`` and ``robot_tilt_deg = (yaw, pitch)`` move the robot in it
+    as ``trajectory.offset_m`` / ``trajectory.tilt_deg`` do in a rendered run
+    (:func:`pipescan.trajectory.robot_pose`): a robot-frame point ``p`` is the pipe-frame point
+    ``Rz(yaw) Ry(pitch) p + (0, left, up)`` (yaw to the left, pitch nose down, about the ring centre).
+    :func:`pose_truth` gives the pipe axis in the robot frame that a pose-aware detector should find.
+
 Images
     Each visible wall point is projected through ``K`` (no distortion) and drawn as an isotropic
     Gaussian of ``sigma_px`` with peak ``amplitude`` (times ``(r_nom / range)^2`` when ``falloff``),
@@ -73,6 +81,19 @@ class PipeScene:
     ovality: float = 0.0
     wall_m: float = 0.004
     start_x_m: float = -1.0
+    robot_offset_m: tuple = (0.0, 0.0)
+    robot_tilt_deg: tuple = (0.0, 0.0)
+
+    def robot_rotation(self) -> np.ndarray:
+        """(3, 3) rotation taking robot-frame vectors to the pipe frame: ``Rz(yaw) Ry(pitch)``."""
+        return robot_rotation(*self.robot_tilt_deg)
+
+    def to_pipe(self, p: np.ndarray) -> np.ndarray:
+        """Robot-frame points (..., 3) in the pipe frame (where the features are defined)."""
+        if not any(self.robot_offset_m) and not any(self.robot_tilt_deg):
+            return p
+        off = np.array([0.0, float(self.robot_offset_m[0]), float(self.robot_offset_m[1])])
+        return p @ self.robot_rotation().T + off
 
     # -- wall radius of the main bore at (x, phi) ------------------------------------------------
     def _wall_radius(self, x, phi):
@@ -93,7 +114,8 @@ class PipeScene:
         return np.full_like(x, R)
 
     def free(self, p: np.ndarray) -> np.ndarray:
-        """Whether points ``p`` (..., 3) are in free space."""
+        """Whether robot-frame points ``p`` (..., 3) are in free space."""
+        p = self.to_pipe(np.asarray(p, float))
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
         r = np.hypot(y, z)
         phi = np.arctan2(z, -y)
@@ -158,6 +180,29 @@ class PipeScene:
             hi = np.where(f, hi, mid)
         t = 0.5 * (lo + hi)
         return np.where(hit, t, np.inf)
+
+
+def robot_rotation(yaw_deg: float, pitch_deg: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch)``: yaw to the left (about +z), pitch nose down (about +y), as in
+    :func:`pipescan.trajectory.robot_pose`."""
+    y, p = np.deg2rad(yaw_deg), np.deg2rad(pitch_deg)
+    Rz = np.array([[np.cos(y), -np.sin(y), 0.0], [np.sin(y), np.cos(y), 0.0], [0.0, 0.0, 1.0]])
+    Ry = np.array([[np.cos(p), 0.0, np.sin(p)], [0.0, 1.0, 0.0], [-np.sin(p), 0.0, np.cos(p)]])
+    return Rz @ Ry
+
+
+def pose_truth(scene: PipeScene) -> dict:
+    """The straight bore's axis seen from the robot: ``point_m`` (3,) where it crosses the ring
+    plane ``x = 0``, ``direction`` (3,) unit, both in the robot frame, and the robot's pose as a
+    pose fit reports it: ``offset_mm`` (left, up) of the ring centre from the axis, measured across
+    the pipe, and ``tilt_deg`` (yaw, pitch)."""
+    R = scene.robot_rotation()
+    off = np.array([0.0, float(scene.robot_offset_m[0]), float(scene.robot_offset_m[1])])
+    a = R.T @ np.array([1.0, 0.0, 0.0])
+    q = R.T @ (-off)  # a point of the axis (the pipe-frame origin) in the robot frame
+    q = q - a * (q[0] / a[0])
+    return {"point_m": q, "direction": a, "offset_mm": tuple(1e3 * np.asarray(scene.robot_offset_m, float)),
+            "tilt_deg": tuple(float(v) for v in scene.robot_tilt_deg)}
 
 
 def ring_geometry(ring: RingHead):

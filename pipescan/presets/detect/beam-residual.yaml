@@ -30,3 +30,18 @@ no_return_atol_m: 1.0e-9
 ovality_threshold: 0.02  # (Dmax - Dmin)/Dnom of a smooth whole-ring profile above this -> diameter_change
 smooth_rms_mm: 0.3       # ... if the 2-theta Fourier fit leaves at most this rms
 ovality_max_shift_mm: 1.0   # ... and the profile is not shifted (a shift is a bend or a decentred robot)
+# pipe-pose fit (pipescan/detect/sectors.py fit_pipe_pose): judge the wall against a cylinder fitted
+# to the wall points, so that a robot off the axis or tilted still reads a straight pipe
+pose_fit: true
+pose_gate_mm: 0.6          # a point within this of the fitted bore (and within 2 tol_mm) is an inlier
+pose_init_gate_mm: 8.0     # the starting circle uses points within this of their median radius
+pose_huber_mm: 0.2         # Huber scale of the robust weights (at least tol_mm / 2)
+pose_noise_mm: 0.05        # wall-point noise assumed for the tilt prior and its standard error (calibrate raises it to the measured)
+pose_tilt_prior_deg: 3.0   # Gaussian prior on the tilt (it is weakly observable from one ring)
+pose_min_inlier_frac: 0.5  # fewer beams on the fitted bore -> fall back to the robot axis
+pose_max_gap_deg: 200.0    # ... or a wider gap between inliers around the ring
+pose_max_offset_mm: 15.0   # ... or a larger offset
+pose_max_tilt_deg: 4.0     # ... or a larger tilt (then the circle at the station, tilt taken as 0)
+pose_iterations: 8         # Gauss-Newton steps
+pose_tilt_k: 3.0           # keep the fitted tilt only when it is this many standard errors from 0 (else tilt 0)
+pose_min_gain_frac: 0.1    # the fitted pipe replaces the robot axis when it puts this fraction of the beams more on the wall

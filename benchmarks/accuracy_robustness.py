@@ -1,0 +1,109 @@
+"""The robustness matrix of issue 14: robot offset x tilt x wall on a straight 100 mm pipe, rendered.
+
+Run by hand:  .venv/bin/python benchmarks/accuracy_robustness.py [--frames 3] [--width 320 --height 240]
+              [--offsets 0 2 5] [--tilts 0 1 2] [--walls polished_steel mill_scale_steel rusted_steel]
+
+Each case renders a few frames through the real pipeline (network spec -> mesh -> Mitsuba laser-dot
+render with the IMX477 sensor, and the ToF ring with the VL53L4CD preset) with the robot moved by
+``trajectory.offset_m`` (the offset split evenly between left and up) and ``trajectory.tilt_deg``
+(the tilt split evenly between yaw and pitch). ``ring`` and ``beam-residual`` are calibrated once per
+wall on the centred, untilted case (as a user calibrates a robot once), then read every case. It
+prints, per case and detector: the fraction of frames read ``straight``, the worst diameter error
+(mm), the worst error of the fitted offset (mm, as a vector) and of the fitted tilt (deg), and the
+fit model used (``cylinder`` where the tilt was significant, ``circle`` where it was taken as 0).
+Done when (issue 14): straight >= 95 %, |dD| <= 0.5 mm, |d offset| <= 0.5 mm, |d tilt| <= 0.2 deg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+SPEC = """name: straight_{wall}
+bore_mm: 100
+wall_mm: 4
+material: {wall}
+segments:
+  - {{kind: straight, length_mm: 2000}}
+"""
+
+
+def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
+                spp: int = 2, seed: int = 5):
+    """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`)."""
+    from pipescan.dataset import load_run
+    from pipescan.render import prepare, run
+
+    root.mkdir(parents=True, exist_ok=True)
+    spec = root / f"straight_{wall}.yaml"
+    spec.write_text(SPEC.format(wall=wall))
+    o = offset_mm / 1e3 / math.sqrt(2)
+    t = tilt_deg / math.sqrt(2)
+    cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": seed,
+           "trajectory": {"start_m": 0.5, "spacing_m": 0.2, "max_frames": frames, "offset_m": [o, o], "tilt_deg": [t, t]},
+           "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": 30},
+           "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
+           "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": "vl53l4cd"}}
+    out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}"
+    run(prepare(cfg), out, progress=False)
+    return load_run(out)
+
+
+def score(det, frames, kind: str, offset_mm: float, tilt_deg: float) -> dict:
+    """Fraction straight, worst |dD| (mm), worst |d offset| (mm), worst |d tilt| (deg), models."""
+    o = offset_mm / math.sqrt(2)
+    t = tilt_deg / math.sqrt(2)
+    n_ok, dD, dO, dT, models = 0, 0.0, 0.0, 0.0, set()
+    for f in frames:
+        d = det.detect(getattr(f, kind))
+        n_ok += d.label == "straight"
+        dD = max(dD, abs(d.diameter_mm - 100.0) if d.diameter_mm is not None else math.inf)
+        off = d.axis_offset_mm
+        dO = max(dO, math.hypot(off[0] - o, off[1] - o) if off is not None else math.inf)
+        tl = d.axis_tilt_deg if d.axis_tilt_deg is not None else (0.0, 0.0)
+        dT = max(dT, math.hypot(tl[0] - t, tl[1] - t))
+        models.add(((d.details.get("pose") or {}).get("model")) or "linear")
+    return {"straight": n_ok / len(frames), "dD": dD, "dO": dO, "dT": dT, "models": "/".join(sorted(models))}
+
+
+def main(argv=None) -> list:
+    from pipescan.detect import make_detector
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=3)
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--height", type=int, default=240)
+    ap.add_argument("--spp", type=int, default=2)
+    ap.add_argument("--offsets", type=float, nargs="+", default=[0, 2, 5])
+    ap.add_argument("--tilts", type=float, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--walls", nargs="+", default=["polished_steel", "mill_scale_steel", "rusted_steel"])
+    ap.add_argument("--out", default="out/accuracy_robustness")
+    args = ap.parse_args(argv)
+    root = Path(args.out)
+    rows = []
+    print(f"{args.frames} frames per case, {args.width} x {args.height}, spp {args.spp}; errors are the worst over the frames")
+    print("| wall | offset mm | tilt deg | detector | straight | dD mm | d offset mm | d tilt deg | model |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for wall in args.walls:
+        t0 = time.perf_counter()
+        base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp)
+        dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
+        dets["ring"].calibrate([f.camera for f in base])
+        dets["beam-residual"].calibrate([f.tof for f in base])
+        for off, tilt in itertools.product(args.offsets, args.tilts):
+            frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp)
+            for name, kind in (("ring", "camera"), ("beam-residual", "tof")):
+                s = score(dets[name], frames, kind, off, tilt)
+                rows.append({"wall": wall, "offset_mm": off, "tilt_deg": tilt, "detector": name, **s})
+                print(f"| {wall} | {off:g} | {tilt:g} | {name} | {100 * s['straight']:.0f} % | {s['dD']:.2f} | {s['dO']:.2f} | {s['dT']:.2f} | {s['models']} |", flush=True)
+        print(f"({wall}: {time.perf_counter() - t0:.0f} s)")
+    return rows
+
+
+if __name__ == "__main__":
+    main()
