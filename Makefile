@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo study test setup bench accuracy stress clean mutation
+.PHONY: demo study test setup bench accuracy stress clean mutation replication
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -32,6 +32,12 @@ study: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# docs/replication.md and docs/replication/*.png: the study's claims against pipescan's sweeps
+# (examples/study_replication_*.yaml; by hand, not in CI: up to an hour on 2 cores; renders are
+# cached in $$PIPESCAN_CACHE). make replication QUICK=1: the quick run (minutes), labelled as such.
+replication: $(STAMP)
+	$(PY) -m pipescan.replication $(if $(QUICK),--quick,)
 
 # simulate_many under stress, 100 times in new processes (by hand; about 30 min on 2 cores)
 stress: $(STAMP)

@@ -30,7 +30,8 @@ every point it evaluates is in the table.
 
 Caching and resume: a render is cached by the sha256 of its resolved config
 (:func:`pipescan.render.config_hash`) in ``--cache`` (default ``$PIPESCAN_CACHE`` or
-``~/.cache/pipescan``), and an evaluation by that hash plus the detectors and evaluation options.
+``~/.cache/pipescan``), and an evaluation by that hash plus the detectors, the evaluation options and the sha256 of the
+detector and scoring code and presets (:func:`evaluation_code_sha256`: a changed detector re-evaluates).
 A rerun, or another sweep sharing points, renders nothing twice; a killed sweep resumes (finished
 renders and evaluations are kept, an interrupted render is resumed). ``DIR`` receives the tidy
 table (``table.parquet``, ``table.csv``: one row per point x seed x detector with every swept
@@ -249,10 +250,31 @@ def default_cache() -> Path:
 
 
 # ---------------------------------------------------------------------------------- one point
+EVALUATION_CODE = ("detect/*.py", "presets/detect/*.yaml", "evaluate.py", "scoring.py", "visibility.py", "labels.py",
+                   "dataset.py")
+_CODE_SHA: dict = {}
+
+
+def evaluation_code_sha256() -> str:
+    """sha256 of the source and presets that decide an evaluation (the detectors, their presets, the
+    scoring): an evaluation cached before any of them changed is not reused (read once per process)."""
+    if "sha" not in _CODE_SHA:
+        import hashlib
+
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for pat in EVALUATION_CODE:
+            for p in sorted(root.glob(pat)):
+                h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes() + b"\0")
+        _CODE_SHA["sha"] = h.hexdigest()
+    return _CODE_SHA["sha"]
+
+
 def evaluation_key(task: dict) -> str:
     from .manifest import sha256
 
-    return sha256({"hash": task["hash"], "detectors": list(task["detectors"]), "evaluate": task["evaluate"]})
+    return sha256({"hash": task["hash"], "detectors": list(task["detectors"]), "evaluate": task["evaluate"],
+                   "code": evaluation_code_sha256()})
 
 
 def cached_point(task: dict) -> dict | None:

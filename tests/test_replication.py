@@ -1,0 +1,116 @@
+"""make replication in small: the page, its table with every claim row, its plots; bad overrides exit 2;
+and the sweep's evaluation cache follows the detector code (a changed detector re-evaluates)."""
+
+import re
+import time
+
+import pytest
+import yaml
+
+from pipescan import replication as RP
+from pipescan import sweep as S
+
+# the study's claims the page must carry (issue 15), by a phrase of each row
+STUDY_CLAIMS = ("Hough radius of the ring jitters", "97 of 127 dots", "camera 0.5 m behind the ring",
+                "Algorithm 1 (127 dots): straight and T detected, bend not always, cracks NA",
+                "30 LIDARs work as well as 127", "detects T-junctions and bends 2.5 m ahead",
+                "LIDAR ring detects cracks", "repeats 9 times in 10")
+BEYOND = ("sensor presets", "wall material", "robot off centre", "every feature, both directions")
+
+# a reduced version: 160 x 120 px, a frame every 0.35 m, one seed, two values per axis, short searches
+TINY = {
+    "set": {"camera.width": 160, "camera.height": 120, "trajectory.spacing_m": 0.35, "chord_tol_mm": 0.5},
+    "sweeps": {
+        "course": {"seeds": [1]},
+        "presets": {"seeds": [1], "axes": {"sensor.preset": ["ideal", "imx477"], "tof.preset": ["vrep-proximity", "vl53l4cd"]}},
+        "camera_distance": {"seeds": [1], "axes": {"camera.distance_behind_ring_m": [0.5, 1.5], "camera.fov_x_deg": [31.8, 11.7]}},
+        "dots": {"count": {"min": 126}},
+        "beams": {"count": {"min": 125}},
+        "beam_counts": {"seeds": [1], "axes": {"ring_head.keep": [8, 127]}},
+        "tilt": {"seeds": [1], "axes": {"ring_head.tilt_deg": [2, 30]}},
+        "materials": {"seeds": [1], "axes": {"network": ["study_replication_network_polished.yaml", "study_replication_network.yaml"]}},
+        "offcentre": {"seeds": [1], "axes": {"trajectory.offset_m": [[0.0, 0.0], [0.005, 0.0]]}},
+        "all_features": {"seeds": [1], "set": {"trajectory.spacing_m": 0.4}},
+    },
+}
+
+
+def table_rows(text: str, heading: str) -> list:
+    part = text.split(heading, 1)[1].split("\n## ", 1)[0]
+    return [l for l in part.splitlines() if re.match(r"^\| \d+ \|", l)]
+
+
+@pytest.mark.slow
+def test_reduced_replication_writes_the_page_with_every_claim(tmp_path):
+    ov = tmp_path / "tiny.yaml"
+    ov.write_text(yaml.safe_dump(TINY))
+    t0 = time.perf_counter()
+    rc = RP.main(["--overrides", str(ov), "--out", str(tmp_path / "docs"), "--work", str(tmp_path / "work"),
+                  "--cache", str(tmp_path / "cache"), "--workers", "1", "--quiet"])
+    elapsed = time.perf_counter() - t0
+    assert rc == 0
+    page = (tmp_path / "docs" / "replication.md").read_text()
+    assert "This is a CUSTOM run" in page and "from commit `" in page  # labelled, and names its commit
+    study = table_rows(page, "## The study's claims")
+    beyond = table_rows(page, "## Beyond the study")
+    assert len(study) == len(STUDY_CLAIMS)
+    for phrase in STUDY_CLAIMS:
+        assert sum(phrase in r for r in study) == 1, phrase
+    for phrase in BEYOND:
+        assert any(phrase in r for r in beyond), phrase
+    for r in study + beyond:
+        cells = [c.strip() for c in r.strip("|").split(" | ")]
+        assert len(cells) == 6, r
+        assert cells[4] in ("**agree**", "**disagree**"), r
+        assert cells[3] and cells[5], r
+        if cells[4] == "**disagree**":  # a reason backed by a plot on the page
+            figs = re.findall(r"replication/([\w]+\.png)", cells[5])
+            assert figs or "hough_radius" in cells[5], r
+            for f in figs:
+                assert (tmp_path / "docs" / "replication" / f).is_file(), f
+                assert f"(replication/{f})" in page, f
+    pngs = list((tmp_path / "docs" / "replication").glob("*.png"))
+    assert len(pngs) >= 6 and all(p.stat().st_size < 200_000 for p in pngs)
+    # every sweep left its tidy table, from which the rows were made
+    for name in RP.SWEEPS:
+        assert (tmp_path / "work" / name / "table.parquet").is_file(), name
+    assert "Modelling choices" in page and "Beam tilt" in page and "Calibration" in page and "Scoring rule" in page
+    print(f"reduced replication: {elapsed:.0f} s")
+
+
+@pytest.mark.parametrize("doc, field", [
+    ({"sweeps": {"nonsense": {}}}, "sweeps.nonsense"),
+    ({"sweeps": {"course": {"axes": {"camera.width": [1]}}}}, "sweeps.course.axes.camera.width"),
+    ({"sweeps": {"course": {"seeds": []}}}, "sweeps.course.seeds"),
+    ({"sweeps": {"camera_distance": {"axes": {"camera.fov_x_deg": [10]}}}}, "sweeps.camera_distance.axes"),
+    ({"sweeps": {"course": {"count": {"min": 3}}}}, "sweeps.course.count"),
+    ({"frobnicate": 1}, "frobnicate"),
+    ({"set": {"camera.fov_x_deg": 400, "chord_tol_mm": 0.5}}, "fov_x_deg"),
+])
+def test_bad_overrides_exit_2_before_rendering(tmp_path, capsys, doc, field):
+    ov = tmp_path / "bad.yaml"
+    ov.write_text(yaml.safe_dump(doc))
+    rc = RP.main(["--overrides", str(ov), "--out", str(tmp_path / "docs"), "--work", str(tmp_path / "work"),
+                  "--cache", str(tmp_path / "cache"), "--quiet"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and field in err, err
+    assert not (tmp_path / "docs" / "replication.md").exists()
+    assert not (tmp_path / "cache" / "datasets").exists()  # nothing rendered
+
+
+def test_quick_overrides_file_is_valid():
+    sw = RP.load_sweeps(RP.read_overrides(RP.QUICK))
+    assert set(sw) == set(RP.SWEEPS)
+    assert sw["course"].base["camera"]["width"] == 320
+    assert sw["tilt"].base.get("camera") is None  # a global camera override does not add a camera to a ToF-only run
+
+
+def test_evaluation_cache_follows_the_detector_code(monkeypatch):
+    """Found for issue 15: the evaluation cache was keyed by the render and the detector names only, so a
+    changed detector kept serving the old results (the replication page would not regenerate)."""
+    task = {"hash": "0" * 64, "detectors": ["ring"], "evaluate": {"calibrate_on": None, "max_calibration_frames": 3}}
+    k1 = S.evaluation_key(task)
+    assert k1 == S.evaluation_key(dict(task))
+    monkeypatch.setitem(S._CODE_SHA, "sha", "another detector version")
+    assert S.evaluation_key(task) != k1
