@@ -68,8 +68,6 @@ class Detection:
         ``trajectory.tilt_deg``. From one ring of beams it is only weakly observable (see
         :func:`pipescan.detect.sectors.fit_pipe_pose`); ``details['tilt_sigma_deg']`` is its
         standard error.
-    bend_angle_deg : float or None
-        For a bend: the estimated turn of the pipe, degrees, where the detector can tell.
     details : dict
         Method-specific debugging values (never needed to use the label).
     """
@@ -85,7 +83,6 @@ class Detection:
     crack_width_mm: float | None = None
     axis_offset_mm: tuple | None = None
     axis_tilt_deg: tuple | None = None
-    bend_angle_deg: float | None = None
     details: dict = field(default_factory=dict)
 
     def __post_init__(self):

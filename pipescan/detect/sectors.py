@@ -436,7 +436,6 @@ def to_detection(res: dict, **details):
         crack_width_mm=res.get("crack_width_mm"),
         axis_offset_mm=offset,
         axis_tilt_deg=tilt,
-        bend_angle_deg=res.get("bend_angle_deg"),
         details=d,
     )
 
