@@ -6,7 +6,8 @@ Run:  .venv/bin/python benchmarks/bench_dataset.py [CONFIG] [--frames N] [--set 
    sensor benchmarks time), with nothing written.
 2. The dataset pipeline: ``pipescan.render.run`` into a temporary folder: the same work plus the
    ground truth, the EXR/PNG/NPZ/JSON writes, the manifest and the Parquet tables.
-3. Sensors alone again (the machine may be shared: the two sensor runs bracket the pipeline).
+3. Sensors alone again, and so on for ``--rounds`` pipeline runs: the machine may be shared, so
+   each pipeline run is compared with the sensor runs that bracket it.
 
 Steady state = the median frame time after the first frame. The issue's target: the pipeline
 reaches at least 80 % of the sensors' per-frame rate.
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -54,6 +56,7 @@ def main(argv=None) -> int:
     ap.add_argument("config", nargs="?", default=str(ROOT / "examples" / "quickstart.yaml"))
     ap.add_argument("--frames", type=int, default=12)
     ap.add_argument("--set", action="append", default=[])
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json")
     args = ap.parse_args(argv)
     from pipescan import backend
@@ -66,22 +69,28 @@ def main(argv=None) -> int:
     setup = prepare(cfg)
     backend.select_variant(*setup.backend)
     frame_list = list(frames(setup.network, setup.trajectory))
-    a = sensors_only(setup, frame_list)
-    with tempfile.TemporaryDirectory() as d:
-        t = time.perf_counter()
-        stats = run(setup, Path(d) / "run", progress=False)
-        wall = time.perf_counter() - t
-    b = sensors_only(setup, frame_list)
-    sens = float(np.median(a[1:] + b[1:]))
-    pipe = stats["steady_frame_s"]
+    sensors, pipes, walls = [], [], []
+    # Interleaved rounds (sensors, pipeline, sensors, ...): on a shared machine the load drifts, so
+    # each pipeline round is compared with the sensor rounds either side of it.
+    sensors.append(float(np.median(sensors_only(setup, frame_list)[1:])))
+    for r in range(args.rounds):
+        with tempfile.TemporaryDirectory() as d:
+            t = time.perf_counter()
+            stats = run(setup, Path(d) / "run", progress=False)
+            walls.append(time.perf_counter() - t)
+        pipes.append(stats["steady_frame_s"])
+        sensors.append(float(np.median(sensors_only(setup, frame_list)[1:])))
+    ratios = [0.5 * (sensors[i] + sensors[i + 1]) / pipes[i] for i in range(args.rounds)]
     res = {"config": args.config, "frames": len(frame_list), "device": backend._ACTIVE.as_dict().get("variant"),
-           "sensors_steady_s": [float(np.median(a[1:])), float(np.median(b[1:]))],
-           "pipeline_steady_s": pipe, "pipeline_wall_s": wall, "pipeline_load_s": stats["load_s"],
-           "rate_ratio": sens / pipe}
-    print(f"{len(frame_list)} frames of {Path(args.config).name} ({res['device']}):")
-    print(f"  sensors alone   {1 / sens:6.2f} frames/s  (steady {a and np.median(a[1:]):.3f} / {np.median(b[1:]):.3f} s)")
-    print(f"  dataset pipeline {1 / pipe:5.2f} frames/s  (steady {pipe:.3f} s; wall {wall:.1f} s incl. load, tables)")
-    print(f"  pipeline / sensors rate: {100 * res['rate_ratio']:.0f} %  (target >= 80 %)")
+           "sensors_steady_s": sensors, "pipeline_steady_s": pipes, "pipeline_wall_s": walls,
+           "pipeline_load_s": stats["load_s"], "rate_ratios": ratios, "rate_ratio": float(np.median(ratios)),
+           "load_average": os.getloadavg()}
+    print(f"{len(frame_list)} frames of {Path(args.config).name} ({res['device']}), {args.rounds} rounds, "
+          f"load average {res['load_average'][0]:.2f}:")
+    print("  sensors alone    steady s/frame: " + "  ".join(f"{x:.3f}" for x in sensors))
+    print("  dataset pipeline steady s/frame: " + "  ".join(f"{x:.3f}" for x in pipes))
+    print(f"  pipeline / sensors rate per round: " + "  ".join(f"{100 * x:.0f} %" for x in ratios)
+          + f"; median {100 * res['rate_ratio']:.0f} %  (target >= 80 %)")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
     return 0

@@ -7,10 +7,12 @@ Files get the usual permissions, ``0o666`` less the umask (``mkstemp`` alone wou
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import json
 import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -83,15 +85,22 @@ def _finite(obj):
     if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
+        if obj.dtype.kind == "f":  # vectorized: per-beam tables are the bulk of a frame's JSON
+            out = obj.astype(object)
+            out[~np.isfinite(obj)] = None
+            return out.tolist()
+        return obj.tolist() if obj.dtype.kind in "biu" else _finite(obj.tolist())
     if isinstance(obj, (float, np.floating)):
         return float(obj) if np.isfinite(obj) else None
     return obj
 
 
-def write_json(path, obj) -> None:
-    """Write ``obj`` as standard JSON (NaN and infinities become null), atomically."""
-    text = json.dumps(_finite(obj), indent=2, default=_json_default, allow_nan=False)
+def write_json(path, obj, indent: int | None = 2) -> None:
+    """Write ``obj`` as standard JSON (NaN and infinities become null), atomically.
+
+    ``indent=None`` writes one line with the C encoder, several times faster (per-frame files).
+    """
+    text = json.dumps(_finite(obj), indent=indent, default=_json_default, allow_nan=False)
     with atomic_path(path) as tmp:
         tmp.write_text(text + "\n")
 
@@ -135,3 +144,46 @@ def read_exr(path) -> dict[str, np.ndarray]:
 
     with OpenEXR.File(str(path)) as f:
         return {name: np.array(ch.pixels) for name, ch in f.channels().items()}
+
+
+class WriteQueue:
+    """File writes run in one background thread, in the order submitted, while the caller goes on.
+
+    Why: a frame's PNG, EXR and NPZ compression and its JSON take about a quarter of the frame
+    time here, and zlib and OpenCV release the GIL, so the writes overlap the next frame's
+    single-threaded Python work. One thread keeps the order: a frame's JSON, submitted last, is
+    written after its other files, so "the JSON exists" still means "the frame is complete".
+    ``throttle(n)`` bounds the memory held by pending writes; the first failed write is raised
+    there or in ``drain``. On leaving the ``with`` block every pending write finishes (so a run that
+    fails keeps each frame whose files were submitted), and a write error is raised unless another
+    exception is already on its way.
+    """
+
+    def __init__(self):
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="pipescan-write")
+        self._futures = collections.deque()
+
+    def submit(self, fn, *args, **kwargs) -> None:
+        self._futures.append(self._pool.submit(fn, *args, **kwargs))
+
+    def throttle(self, max_pending: int) -> None:
+        """Wait until at most ``max_pending`` writes are queued; raise the first failed one."""
+        while len(self._futures) > max_pending:
+            self._futures.popleft().result()
+
+    def drain(self) -> None:
+        self.throttle(0)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            if exc_type is None:
+                self.drain()
+            else:
+                for f in self._futures:
+                    f.exception()  # wait; the exception in flight wins
+        finally:
+            self._pool.shutdown(wait=True)
+        return False

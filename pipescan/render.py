@@ -629,6 +629,15 @@ def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False
 
 
 def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress) -> dict:
+    from .io import WriteQueue
+
+    with WriteQueue() as writes:
+        stats = _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes)
+        writes.drain()
+    return stats
+
+
+def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes) -> dict:
     from .io import write_exr, write_json, write_npz, write_png
     from .rng import child_int, child_rng, child_seed
 
@@ -662,13 +671,13 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             rad = img.get("laser_band_radiance", img["radiance"]) if setup.backend[1] == "spectral" else img["radiance"]
             rad = rad if rad.ndim == 3 else rad[..., None]
             chans = {"R": rad[..., 0]} if rad.shape[-1] == 1 else {"R": rad[..., 0], "G": rad[..., 1], "B": rad[..., 2]}
-            write_exr(fdir / f"cam_{k:05d}.exr", chans)
+            writes.submit(write_exr, fdir / f"cam_{k:05d}.exr", {c: a.copy() for c, a in chans.items()})
             # Optics before the sensor: the lens PSF spreads each dot over the image plane.
             rad = apply_psf(rad, setup.camera.psf_sigma_px)
             radiance_in = rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
             sens = simulate(radiance_in, setup.sensor, setup.camera.f_number, _sensor_wavelengths(setup),
                             child_rng(setup.seed, "sensor", k))  # fixed pattern: the preset's camera serial
-            write_png(fdir / f"cam_{k:05d}.png", to_png_array(sens.get("rgb", sens["dn"]), setup.sensor))
+            writes.submit(write_png, fdir / f"cam_{k:05d}.png", to_png_array(sens.get("rgb", sens["dn"]), setup.sensor))
             meta["camera"] = img["meta"] | {"sensor_preset": setup.sensor.name, "sensor": dataclasses.asdict(setup.sensor),
                                             "render_seed": seed_k, "sensor_seed_key": ["sensor", k]}
             # A rigid camera boom does not follow a bend: say so when the camera has left the bore.
@@ -691,7 +700,7 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             meta["camera"]["beam_truth"] = {k2: hit[k2] for k2 in ("range_m", "hit_kind", "incidence_deg", "point")}
         if tof_sim is not None:
             frame = tof_sim(T, child_seed(setup.seed, "tof", k))
-            write_npz(fdir / f"tof_{k:05d}.npz", **{c: np.asarray(v) for c, v in frame.table.items()})
+            writes.submit(write_npz, fdir / f"tof_{k:05d}.npz", **{c: np.array(v) for c, v in frame.table.items()})
             meta["tof"] = {kk: v for kk, v in frame.meta.items() if kk != "histogram"}
         # What each sensor could see: the feature each dot's ray and each ToF beam reaches
         # (pipescan.visibility), the truth an evaluation scores against.
@@ -701,7 +710,9 @@ def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim,
             meta["camera"]["reach"] = frame_reach(net, setup.ring, T, "camera")
         if tof_sim is not None:
             meta["tof"]["reach"] = frame_reach(net, setup.ring, T, "tof", setup.tof.beam)
-        write_json(fdir / f"frame_{k:05d}.json", meta)  # last: a frame is complete once its JSON exists
+        # last (the queue keeps the order): a frame is complete once its JSON exists
+        writes.submit(write_json, fdir / f"frame_{k:05d}.json", meta, indent=None)
+        writes.throttle(8)  # at most two frames' files in flight
         times.append(time.perf_counter() - tf)
         if bar is not None:
             bar.set_postfix_str(f"s={s:.3f} m", refresh=False)
