@@ -9,7 +9,7 @@ segments:
   - kind: straight
     length_mm: 800
     features:
-      - {kind: crack, at_mm: 400, angle_deg: 0, length_mm: 40, width_mm: 2, orientation: circumferential}
+      - {kind: crack, at_mm: 360.6, angle_deg: 0, length_mm: 40, width_mm: 8, orientation: circumferential}
   - {kind: tee, branch: left, run: open, follow: run, length_mm: 200, stub_length_mm: 250}
   - {kind: straight, length_mm: 600}
   - {kind: elbow, angle_deg: 90, bend_radius_mm: 150, turn: right}

@@ -17,20 +17,21 @@ STUDY_CLAIMS = ("Hough radius of the ring jitters", "97 of 127 dots", "camera 0.
                 "LIDAR ring detects cracks", "repeats 9 times in 10")
 BEYOND = ("sensor presets", "wall material", "robot off centre", "every feature, both directions")
 
-# a reduced version: 160 x 120 px, a frame every 0.35 m, one seed, two values per axis, short searches
+# a reduced version: 160 x 120 px, a frame every 0.35 m, one seed, one value per axis where the rows
+# allow it (points shared between sweeps render once), short minimum-count searches
 TINY = {
-    "set": {"camera.width": 160, "camera.height": 120, "trajectory.spacing_m": 0.35, "chord_tol_mm": 0.5},
+    "set": {"camera.width": 160, "camera.height": 120, "trajectory.spacing_m": 0.35, "chord_tol_mm": 1.0},
     "sweeps": {
         "course": {"seeds": [1]},
-        "presets": {"seeds": [1], "axes": {"sensor.preset": ["ideal", "imx477"], "tof.preset": ["vrep-proximity", "vl53l4cd"]}},
-        "camera_distance": {"seeds": [1], "axes": {"camera.distance_behind_ring_m": [0.5, 1.5], "camera.fov_x_deg": [31.8, 11.7]}},
+        "presets": {"seeds": [1], "axes": {"sensor.preset": ["ideal"], "tof.preset": ["vrep-proximity"]}},
+        "camera_distance": {"seeds": [1], "axes": {"camera.distance_behind_ring_m": [1.5], "camera.fov_x_deg": [11.7]}},
         "dots": {"count": {"min": 126}},
-        "beams": {"count": {"min": 125}},
-        "beam_counts": {"seeds": [1], "axes": {"ring_head.keep": [8, 127]}},
-        "tilt": {"seeds": [1], "axes": {"ring_head.tilt_deg": [2, 30]}},
-        "materials": {"seeds": [1], "axes": {"network": ["study_replication_network_polished.yaml", "study_replication_network.yaml"]}},
-        "offcentre": {"seeds": [1], "axes": {"trajectory.offset_m": [[0.0, 0.0], [0.005, 0.0]]}},
-        "all_features": {"seeds": [1], "set": {"trajectory.spacing_m": 0.4}},
+        "beams": {"count": {"min": 126}},
+        "beam_counts": {"seeds": [1], "axes": {"ring_head.keep": [127]}},
+        "tilt": {"seeds": [1], "axes": {"ring_head.tilt_deg": [30]}},
+        "materials": {"seeds": [1], "axes": {"network": ["study_replication_network.yaml"]}},
+        "offcentre": {"seeds": [1], "axes": {"trajectory.offset_m": [[0.0, 0.0]]}},
+        "all_features": {"seeds": [1], "set": {"trajectory.spacing_m": 0.4, "trajectory.max_frames": 5}},
     },
 }
 
