@@ -243,7 +243,19 @@ def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None,
     # hypothesis 2: a cylinder fitted to the wall points (a decentred or tilted robot). It has five
     # more parameters, so it must earn them: it wins when it puts at least pose_min_gain_frac of
     # the beams more on the wall (a feature's tails pull the fit; a held axis always wins)
-    if points is not None and getattr(cfg, "pose_fit", False):
+    fit = points is not None and getattr(cfg, "pose_fit", False)
+    if fit and axis is None and n_close == nv:
+        # every beam within tol_mm of a bore centred on the robot: nothing for a fit to explain (the
+        # robot is within about tol_mm of the axis); the offset is the first Fourier harmonic of the
+        # radial distances, rho = R - cy cos(phi) + cz sin(phi), and the tilt is not fitted
+        ph = phi if all_valid else phi[valid]
+        rho_v = r0 + tv * sa
+        cph, sph = np.cos(ph), np.sin(ph)
+        A = np.stack([np.ones_like(ph), -cph, sph], 1)
+        sol = np.linalg.solve(A.T @ A, A.T @ rho_v)
+        out["linear_offset_mm"] = (-1e3 * float(sol[1]), -1e3 * float(sol[2]))
+        fit = False
+    if fit:
         pose = fit_pipe_pose(points, np.ones(n, bool) if all_valid else valid, phi, cfg, axis=axis)
         out["pose"] = pose
         if not pose["ok"]:
@@ -417,7 +429,7 @@ def to_detection(res: dict, **details):
         if pose["ok"]:
             offset, tilt = tuple(pose["offset_mm"]), tuple(pose["tilt_deg"])
             d["tilt_sigma_deg"] = pose["tilt_sigma_deg"]
-    elif res.get("linear_offset_mm") is not None:
+    if offset is None and res.get("linear_offset_mm") is not None:
         offset = tuple(res["linear_offset_mm"])
     d.update(details)
     prof = details.get("profile") or {}
@@ -530,7 +542,7 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
     distances from the robot axis, on points within ``pose_init_gate_mm`` of their median). Stage 1:
     Gauss-Newton for the circle at the station (cy, cz, R; axis along the robot's) with Huber
     weights (scale ``pose_huber_mm``) on the points within a gate that shrinks from
-    ``pose_init_gate_mm / 2`` to ``pose_gate_mm`` (features, openings, dents, a branch's far wall
+    ``pose_init_gate_mm / 2`` to ``pose_gate_mm`` in three steps (features, openings, dents, a branch's far wall
     drop out). Stage 2: the full cylinder (with the tilt prior) on the stage-1 inliers only, up to
     ``pose_iterations`` steps, so that points far along a branch cannot tilt the axis.
 
@@ -587,7 +599,7 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
         med = float(np.median(d))
         near = np.abs(d - med) <= gate
         R = float(d[near].mean()) if near.any() else med
-        out = _pose_result(np.array([q[1], q[2], a[1] / a[0], a[2] / a[0], R]), None, "held", Q, iv, n, phi, gate, noise, cfg)
+        out = _pose_result(np.array([q[1], q[2], a[1] / a[0], a[2] / a[0], R]), None, "held", Q, iv, n, phi, gate, cfg)
         return out
     # initial circle: rho(phi) = R + c.u(phi), u = (0, -cos, sin): rho = R - cy cos + cz sin
     rho = np.hypot(Q[:, 1], Q[:, 2])
@@ -598,77 +610,97 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
         return out
     cph, sph = np.cos(ph), np.sin(ph)
     A = np.stack([np.ones(int(sel.sum())), -cph[sel], sph[sel]], 1)
-    R, cy, cz = np.linalg.lstsq(A, rho[sel], rcond=None)[0]
+    R, cy, cz = np.linalg.solve(A.T @ A, A.T @ rho[sel])
     lam2 = (noise / np.deg2rad(cfg.pose_tilt_prior_deg)) ** 2  # Tikhonov weight (tilt prior)
     hub = max(cfg.pose_huber_mm, 0.5 * cfg.tol_mm) * 1e-3
-    x = np.array([cy, cz, 0.0, 0.0, R])
     # stage 1: a circle at the ring's station (axis along the robot's), graduated gate: it finds
     # the inliers (features, openings and a branch's far wall drop out). Stage 2: the full pose on
     # those inliers only, so that points far along a branch or round a bend cannot tilt the axis.
+    # (Written out on stacked arrays: with ~127 points the cost is numpy's per-call overhead.)
     init = cfg.pose_init_gate_mm * 1e-3
-    gates = [max(gate, init / 2), max(gate, init / 8), max(gate, init / 32), 2 * gate, gate, gate]
-    n_it = max(1, cfg.pose_iterations)
-    schedule = [(g, (0, 1, 4)) for g in gates] + [(gate, (0, 1, 2, 3, 4))] * n_it
-    H = None
-    use = np.ones(len(Q), bool)
-    for it, (g, free) in enumerate(schedule):
-        d, s, vy, vz = _axis_distance(Q, *x[:4])
-        r = d - x[4]
+    Y, Z, X = Q[:, 1].copy(), Q[:, 2].copy(), Q[:, 0].copy()
+    M = np.ones((3, len(Q)))
+    for g in (max(gate, init / 2), max(gate, init / 8), gate):
+        dy, dz = Y - cy, Z - cz
+        d = np.sqrt(dy * dy + dz * dz)
+        r = d - R
         ar = np.abs(r)
-        if len(free) == 3:
-            use = ar <= g  # stage 1 re-selects; stage 2 keeps the stage-1 inliers
-        wts = np.where(use, np.where(ar <= hub, 1.0, hub / np.maximum(ar, 1e-15)), 0.0)
-        if np.count_nonzero(wts) < 5:
+        use = ar <= g
+        w = use * np.minimum(1.0, hub / np.maximum(ar, 1e-15))
+        if np.count_nonzero(use) < 5:
             out["reason"] = "too few inliers during the fit"
             return out
-        inv = 1.0 / np.maximum(d, 1e-12)
-        # d/dc = -v_perp / d ; d/da from d^2 = |w|^2 - (w.a)^2/|a|^2 (a = (1, ay, az) unnormalised)
-        J = np.empty((len(Q), 5))
-        J[:, 0] = -vy * inv
-        J[:, 1] = -vz * inv
-        J[:, 2] = -s * vy * inv
-        J[:, 3] = -s * vz * inv
-        J[:, 4] = -1.0
-        Jf = J[:, free]
-        Jw = Jf * wts[:, None]
-        Hf = Jw.T @ Jf
-        gvec = Jw.T @ r
-        if len(free) == 5:
-            Hf[2, 2] += lam2
-            Hf[3, 3] += lam2
-            gvec[2] += lam2 * x[2]
-            gvec[3] += lam2 * x[3]
-            H = Hf
+        M[0], M[1] = dy / d, dz / d  # J = -M: d r / d(cy, cz, R)
+        Mw = M * w
+        (a11, a12, a13), (_, a22, a23), (_, _, a33) = (Mw @ M.T).tolist()
+        b1, b2, b3 = (Mw @ r).tolist()
+        # the symmetric 3 x 3 normal equations by Cramer's rule (np.linalg.solve costs more than the fit)
+        c11, c12, c13 = a22 * a33 - a23 * a23, a13 * a23 - a12 * a33, a12 * a23 - a13 * a22
+        det = a11 * c11 + a12 * c12 + a13 * c13
+        if not abs(det) > 1e-300:
+            out["reason"] = "singular normal matrix"
+            return out
+        c22, c23, c33 = a11 * a33 - a13 * a13, a12 * a13 - a11 * a23, a11 * a22 - a12 * a12
+        cy += (c11 * b1 + c12 * b2 + c13 * b3) / det
+        cz += (c12 * b1 + c22 * b2 + c23 * b3) / det
+        R += (c13 * b1 + c23 * b2 + c33 * b3) / det
+    x1 = np.array([cy, cz, 0.0, 0.0, R])
+    ay = az = 0.0
+    M5 = np.ones((5, len(Q)))
+    prior = np.diag([0.0, 0.0, lam2, lam2, 0.0])
+    H = None
+    for _ in range(max(1, cfg.pose_iterations)):
+        wy, wz = Y - cy, Z - cz
+        sdot = (X + ay * wy + az * wz) / (1.0 + ay * ay + az * az)  # (w . a) / |a|^2
+        vx, vy, vz = X - sdot, wy - sdot * ay, wz - sdot * az
+        d = np.sqrt(vx * vx + vy * vy + vz * vz)
+        r = d - R
+        ar = np.abs(r)
+        w = use * np.minimum(1.0, hub / np.maximum(ar, 1e-15))
+        # J = -M5: d r / d(cy, cz) = -v_perp / d ; d r / d(ay, az) = -(w.a) v_perp / (|a|^2 d) from
+        # d^2 = |w|^2 - (w.a)^2 / |a|^2 (a = (1, ay, az) unnormalised)
+        M5[0], M5[1] = vy / d, vz / d
+        M5[2], M5[3] = sdot * M5[0], sdot * M5[1]
+        Mw = M5 * w
+        H = Mw @ M5.T + prior
         try:
-            step = -np.linalg.solve(Hf, gvec)
+            step = np.linalg.solve(H, Mw @ r - lam2 * np.array([0.0, 0.0, ay, az, 0.0]))
         except np.linalg.LinAlgError:
             out["reason"] = "singular normal matrix"
             return out
-        x[list(free)] += step
-        if it == len(gates) - 1:
-            x1 = x.copy()  # the stage-1 circle
-        if len(free) == 5 and np.abs(step).max() < 1e-8:
+        cy, cz, ay, az, R = cy + step[0], cz + step[1], ay + step[2], az + step[3], R + step[4]
+        if np.abs(step).max() < 1e-7:
             break
-    cyl = _pose_result(x, H, "cylinder", Q, iv, n, phi, gate, noise, cfg)
-    if cyl["ok"]:
-        # the tilt is weakly observable: it must not move the bore at the ring's own station
-        # (what the first-order data fix) by more than the inlier gate from the circle's
-        x0 = float(np.median(Q[:, 0]))
-        moved = np.hypot(x[0] + x[2] * x0 - x1[0], x[1] + x[3] * x0 - x1[1])
-        tilt = np.hypot(*cyl["tilt_deg"])
-        if moved > gate:
-            cyl["ok"], cyl["reason"] = False, f"the tilted fit moves the bore at the station by {moved * 1e3:.2f} mm"
-        elif tilt < cfg.pose_tilt_k * cyl["tilt_sigma_deg"]:
-            # an insignificant tilt is noise fitted (and it biases R through the section's ellipticity)
-            cyl["ok"], cyl["reason"] = False, f"tilt {tilt:.2f} deg below {cfg.pose_tilt_k:g} x its sigma {cyl['tilt_sigma_deg']:.2f} deg"
-        else:
+    x = np.array([cy, cz, ay, az, R])
+    try:
+        Hi = np.linalg.inv(H)
+        tilt_sigma = float(np.rad2deg(noise * np.sqrt(max(Hi[2, 2], Hi[3, 3]))))
+    except np.linalg.LinAlgError:
+        tilt_sigma = float("inf")
+    # the tilt is weakly observable: it must be significant, and it must not move the bore at the
+    # ring's own station (what the first-order data fix) by more than the inlier gate from the circle's
+    x0 = float(np.median(X[use]))
+    moved = np.hypot(cy + ay * x0 - x1[0], cz + az * x0 - x1[1])
+    tilt = float(np.rad2deg(np.arctan(np.hypot(ay, az))))
+    if not np.isfinite(tilt_sigma):
+        why = "ill-conditioned"
+    elif moved > gate:
+        why = f"the tilted fit moves the bore at the station by {moved * 1e3:.2f} mm"
+    elif tilt < cfg.pose_tilt_k * tilt_sigma:
+        # an insignificant tilt is noise fitted (and it biases R through the section's ellipticity)
+        why = f"tilt {tilt:.2f} deg below {cfg.pose_tilt_k:g} x its sigma {tilt_sigma:.2f} deg"
+    else:
+        cyl = _pose_result(x, tilt_sigma, "cylinder", Q, iv, n, phi, gate, cfg)
+        if cyl["ok"]:
             return cyl
-    circ = _pose_result(x1, None, "circle", Q, iv, n, phi, gate, noise, cfg)
-    circ["cylinder_reason"] = cyl["reason"]
+        why = cyl["reason"]
+    circ = _pose_result(x1, None, "circle", Q, iv, n, phi, gate, cfg)
+    circ["cylinder_reason"] = why
+    circ["cylinder_tilt_deg"], circ["cylinder_tilt_sigma_deg"] = tilt, tilt_sigma
     return circ
 
 
-def _pose_result(x, H, model, Q, iv, n, phi, gate, noise, cfg) -> dict:
+def _pose_result(x, tilt_sigma, model, Q, iv, n, phi, gate, cfg) -> dict:
     """The :func:`fit_pipe_pose` result for parameters ``x`` (cy, cz, ay, az, R), with its guards."""
     out = {"ok": False, "reason": None, "model": model}
     cy, cz, ay, az, R = (float(v) for v in x)
@@ -682,13 +714,6 @@ def _pose_result(x, H, model, Q, iv, n, phi, gate, noise, cfg) -> dict:
     a = np.array([1.0, ay, az]) / np.sqrt(1.0 + ay * ay + az * az)
     q = np.array([0.0, cy, cz])
     off, tilt = robot_pose_from_axis(q, a)
-    tilt_sigma = None  # the circle model does not fit the tilt
-    if H is not None:
-        try:
-            cov = np.linalg.inv(H) * noise * noise
-            tilt_sigma = float(np.rad2deg(np.sqrt(max(cov[2, 2], cov[3, 3]))))
-        except np.linalg.LinAlgError:
-            tilt_sigma = float("inf")
     ni = int(inl.sum())
     out.update(radius_m=float(R), point_m=q, direction=a, offset_mm=(1e3 * off[0], 1e3 * off[1]),
                tilt_deg=(float(np.rad2deg(tilt[0])), float(np.rad2deg(tilt[1]))), tilt_sigma_deg=tilt_sigma,
@@ -705,9 +730,6 @@ def _pose_result(x, H, model, Q, iv, n, phi, gate, noise, cfg) -> dict:
         return out
     if np.hypot(*out["offset_mm"]) > cfg.pose_max_offset_mm or np.rad2deg(np.hypot(*tilt)) > cfg.pose_max_tilt_deg:
         out["reason"] = "offset or tilt beyond the plausible"
-        return out
-    if H is not None and (not np.isfinite(tilt_sigma) or np.linalg.cond(H) > 1e14):
-        out["reason"] = "ill-conditioned"
         return out
     out["ok"] = True
     return out

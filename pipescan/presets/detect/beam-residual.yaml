@@ -42,6 +42,6 @@ pose_min_inlier_frac: 0.5  # fewer beams on the fitted bore -> fall back to the 
 pose_max_gap_deg: 200.0    # ... or a wider gap between inliers around the ring
 pose_max_offset_mm: 15.0   # ... or a larger offset
 pose_max_tilt_deg: 4.0     # ... or a larger tilt (then the circle at the station, tilt taken as 0)
-pose_iterations: 8         # Gauss-Newton steps
+pose_iterations: 3         # Gauss-Newton steps of the tilted cylinder (after 3 of the circle)
 pose_tilt_k: 3.0           # keep the fitted tilt only when it is this many standard errors from 0 (else tilt 0)
 pose_min_gain_frac: 0.1    # the fitted pipe replaces the robot axis when it puts this fraction of the beams more on the wall
