@@ -127,6 +127,30 @@ def metric(rows, det, name, **values) -> list:
     return [r.get(name) for r in rows if r["detector"] == det and all(r.get(k) == v for k, v in want.items())]
 
 
+def fails_at(r: dict, sw) -> str:
+    """A minimum-count result's first failing count, or that none failed down to the search's floor."""
+    b = r.get("failing_below")
+    return str(b) if b is not None else f"none down to {sw.count['min']}"
+
+
+def _spec(sw) -> dict:
+    from .config import read_yaml
+
+    net = sw.base["network"]
+    p = Path(net)
+    if not p.is_file():
+        from .paths import find_scene
+
+        p = find_scene(net)
+    return read_yaml(p, "network spec")
+
+
+def cracks_text(sw) -> str:
+    cs = [f for seg in _spec(sw)["segments"] for f in (seg.get("features") or []) if f.get("kind") == "crack"]
+    return ", ".join(f"a {c.get('orientation', 'axial')} crack {c['length_mm']} mm long and {c['width_mm']} mm wide "
+                     f"at {c['angle_deg']} deg" for c in cs) or "no crack"
+
+
 def network_bore_m(sw) -> float:
     from .config import read_yaml
 
@@ -371,27 +395,31 @@ def claim_dots(R, figdir, pre, radii):
     fig = "counts.png"
     plot_counts(dots, R["beams"], R["beam_counts"], figdir / fig)
     pip = (f"study-pattern: minimum {m} of {dots.sw.count['max']} dots (straight recall {_f(full)} at the full ring, "
-           f"{_f(sp.get('value_at_minimum'))} at {m}; fails at {sp.get('failing_below', '-')}); ring: minimum "
-           f"{rg.get('minimum')} (fails at {rg.get('failing_below', '-')}); counts tried {', '.join(map(str, sp.get('evaluated', [])))}")
+           f"{_f(sp.get('value_at_minimum'))} at {m}; fails at {fails_at(sp, dots.sw)}); ring: minimum "
+           f"{rg.get('minimum')} (fails at {fails_at(rg, dots.sw)}); counts tried {', '.join(map(str, sp.get('evaluated', [])))}")
     # the study stepped by 30 dots (127, 97, 67): a minimum in (67, 127] is what its search could find
     agree = m is not None and 67 < m <= 127
-    pitch = None if (med is None or m is None) else 2 * math.pi * med / m
-    kern = 5
+    kern = 5  # the study-pattern preset's dilate_kernel (px)
+    bad = sp.get("failing_below")
+    gap_bad = None if (med is None or not bad) else 2 * math.pi * med / bad
+    gap_m = None if (med is None or not m) else 2 * math.pi * med / m
+    rec_bad = _mean(metric(dots.rows, "study-pattern", "per_kind.straight.recall", ring_head__keep=bad)) if bad else None
     if full is not None and full < 0.5:
         why = (f"Algorithm 1 calls only {full:.0%} of the straight frames straight even with every dot, so the count has "
                f"little to hold (plot {pre}/{fig}, left).")
-    elif agree:
-        bad = sp.get("failing_below") or m
-        gap = None if med is None else 2 * math.pi * med / bad
-        why = (f"Below {m} dots the gaps between dots ({_f(gap, '{:.1f}')} px at {bad} dots on a {_f(med, '{:.0f}')} px "
-               f"ring) are wider than the {kern} px dilation closes, the ring is no "
-               f"longer continuous and HoughCircles loses it (plot {pre}/{fig}, left).")
+    elif bad is None:
+        why = (f"No count down to the search's floor ({dots.sw.count['min']}) loses the straight pipe: at {m} dots the "
+               f"gap between dots is {_f(gap_m, '{:.1f}')} px on a {_f(med, '{:.0f}')} px ring, "
+               f"{'within' if gap_m is not None and gap_m <= kern else 'beyond'} what the {kern} px dilation of 4.3.4 closes "
+               f"(plot {pre}/{fig}, left).")
+    elif gap_bad is not None and gap_bad > kern:
+        why = (f"At {bad} dots the gaps ({gap_bad:.1f} px on a {med:.0f} px ring) are wider than the {kern} px dilation "
+               f"of 4.3.4 closes; the ring breaks into blobs and straight recall falls to {_f(rec_bad)} (plot {pre}/{fig}, left).")
     else:
-        why = (f"With {m} dots the gap between dots is {_f(pitch, '{:.1f}')} px on a {_f(med, '{:.0f}')} px ring; the "
-               f"{kern} px dilation (4.3.4) still joins {'them' if pitch is not None and pitch <= kern else 'enough of them'} "
-               f"into a circle HoughCircles finds, and the radius band from calibration is wide enough "
-               f"(plot {pre}/{fig}, left). The study searched by steps of 30 and gave no criterion beyond 'straight still "
-               f"detected'.")
+        why = (f"At {bad} dots the gaps ({_f(gap_bad, '{:.1f}')} px on a {_f(med, '{:.0f}')} px ring) are still closed "
+               f"by the {kern} px dilation, yet straight recall falls to {_f(rec_bad)}: the ring stays continuous and "
+               f"what moves is the Hough radius against the narrow calibrated band (min..max of the calibration frames "
+               f"+- 2 px; plots {pre}/{fig}, left, and {pre}/hough_radius.png).")
     return row("5.1", f"At least 97 of 127 dots are needed for Algorithm 1 ({key}, straight recall held within "
                f"{dots.sw.tolerance:g})", "97 (straight still detected, no other feature)", pip, agree, why, fig)
 
@@ -473,28 +501,33 @@ def claim_beams(R, figdir, pre):
     rec = {n: _mean(metric(bc.rows, "study-quadrant", "events.recall", **{"ring_head__keep": n})) for n in counts}
     accb = {n: _mean(metric(bc.rows, "beam-residual", "accuracy", **{"ring_head__keep": n})) for n in counts}
     pip = (f"study-quadrant: minimum {q.get('minimum')} beams hold events.recall {_f(q.get('full_value'))} "
-           f"(fails at {q.get('failing_below', '-')}); beam-residual: minimum {b.get('minimum')}. Accuracy at "
-           + ", ".join(f"{n}: {_f(acc[n], '{:.1%}')}" for n in counts) + " (study-quadrant); "
+           f"(fails at {fails_at(q, beams.sw)}); beam-residual: minimum {b.get('minimum')} (fails at {fails_at(b, beams.sw)}). "
+           f"Accuracy at " + ", ".join(f"{n}: {_f(acc[n], '{:.1%}')}" for n in counts) + " (study-quadrant); "
            + ", ".join(f"{n}: {_f(accb[n], '{:.1%}')}" for n in counts) + " (beam-residual), mean over seeds")
     m = q.get("minimum")
-    worse8 = (acc.get(lo8) is not None and acc.get(full) is not None and acc[lo8] < acc[full]) or \
-             (rec.get(lo8) is not None and rec.get(full) is not None and rec[lo8] < rec[full])
+    worse8 = lo8 != full and ((acc.get(lo8) is not None and acc.get(full) is not None and acc[lo8] < acc[full]) or
+                              (rec.get(lo8) is not None and rec.get(full) is not None and rec[lo8] < rec[full]))
     agree = m is not None and m <= 30 and worse8
     fig = "counts.png"
     g = head_geometry(bc.sw)
-    pitch30 = 2 * math.pi * g["R"] / 30 * 1000
-    if agree:
-        why = (f"With 30 beams the wall is sampled every {pitch30:.0f} mm around the bore; the tees' mouths (100 mm) "
-               f"and the bend's displaced arc span several beams, so the same beams flag them as with 127; at {lo8} beams "
-               f"some frames miss the narrower parts (the 40 mm crack) (plot {pre}/{fig}, right).")
+    pitch = lambda n: 2 * math.pi * g["R"] / n * 1000  # noqa: E731  (mm of wall between beams)
+    if m is not None and m > 30 and q.get("failing_below") is None:
+        why = (f"Not settled by this run: the search stopped at its floor of {beams.sw.count['min']} beams without a "
+               f"failure (plot {pre}/{fig}, right).")
     elif m is not None and m > 30:
-        why = (f"The 40 mm crack spans {40 / (2 * math.pi * g['R'] * 1000) * 360:.0f} deg of the bore; with fewer than "
-               f"{m} beams it falls between them in some frames and an event is lost (plot {pre}/{fig}, right). The "
-               f"study's course had no crack narrower than its beam pitch (its cracks were gaps between segments).")
+        why = (f"Below {m} beams (wall pitch {pitch(m):.0f} mm) an event of the course is lost: events.recall drops from "
+               f"{_f(q.get('full_value'))} (plot {pre}/{fig}, right); the course has {cracks_text(beams.sw)}, narrower than "
+               f"the beam pitch at 30 beams ({pitch(30):.0f} mm), which falls between beams. The study's course had no "
+               f"crack narrower than its beam pitch (its cracks were gaps between segments).")
+    elif not worse8:
+        why = (f"{lo8} beams (wall pitch {pitch(lo8):.0f} mm) score as well as {full}: every feature of this course "
+               f"(tee mouths 100 mm wide, the bend's displaced arc, {cracks_text(beams.sw)}) spans or is hit by enough of "
+               f"them in the frames that count, and the exact V-REP-style ranges carry no noise that more beams would "
+               f"average out (plot {pre}/{fig}, right).")
     else:
-        why = (f"{lo8} beams do as well as {full} here: every feature of the course (tee mouths 100 mm wide, the bend, "
-               f"the crack) spans more than the {2 * math.pi * g['R'] / lo8 * 1000:.0f} mm beam pitch, and the exact "
-               f"V-REP-style sensor has no noise that fewer beams would average less (plot {pre}/{fig}, right).")
+        why = (f"With 30 beams the wall is sampled every {pitch(30):.0f} mm; the tee mouths (100 mm) and the bend's "
+               f"displaced arc span several beams, so the same features are found as with 127; at {lo8} beams "
+               f"({pitch(lo8):.0f} mm) accuracy drops (plot {pre}/{fig}, right).")
     return row("5.2", "30 LIDARs work as well as 127; 8 are less accurate",
                "30 give the same output as 127; 8 'if less accurate results are accepted'", pip, agree, why, fig)
 
@@ -538,13 +571,19 @@ def claim_lidar_cracks(R, figdir, pre):
            f"(recall {_ms(metric(course.rows, 'beam-residual', 'per_kind.crack.recall'))})")
     agree = majority(cq) == "detected"
     fig = "confusion.png"
-    if agree:
+    spacing = float(course.sw.base["trajectory"]["spacing_m"])
+    if majority(cq) == "NA":
+        why = (f"No scored frame had a beam reaching the crack ({cracks_text(course.sw)}): with frames every {spacing} m a "
+               f"discrete frame sees a slit only if its beams land on it, which the network places for 0.05 m frames "
+               f"from s = 2.3 m; the study's robot moved continuously (plot {pre}/{fig}: no crack frames).")
+    elif agree:
         why = (f"A beam through the slit returns nothing (the V-REP no-return value) while its neighbours read the wall: "
                f"the no-return run is narrow and contiguous, the 'second check' of 5.2 (plot {pre}/{fig}).")
     else:
         why = (f"Crack frames read {read_as_text(read_as(course.points, 'study-quadrant', ('crack',)))} (plot {pre}/{fig}): "
-               f"a 2 mm slit is hit by a beam only in the frames where a beam's footprint lands on it; the study placed an "
-               f"object at the crack as a second check (5.2), which a real pipe does not offer.")
+               f"the quadrant rule calls a crack only when the no-return beams are few, contiguous and every other beam is "
+               f"in its band; the study placed an object at the crack as that second check (5.2), which a real pipe does "
+               f"not offer.")
     return row("5.2, Fig. 5.11", "The LIDAR ring detects cracks", "cracks detected ('Crack in pipe detected')", pip, agree, why, fig)
 
 
@@ -737,8 +776,9 @@ def modelling(R) -> list:
         "on no return); the beyond rows use the EMVA 1288 presets (webcam_lowlight, IMX477) and the VL53L4CD / TFmini-S "
         "waveform models.",
         "- **The course.** The study's course (straight, T right, straight, T left, straight, right bend, 100 mm bore) "
-        "with a 3 m lead-in (so that a camera 1.5 m back is in the pipe) and a 40 x 2 mm circumferential crack between "
-        "the tees (the study's cracks were gaps between segments, 5.2): `examples/study_replication_network*.yaml`.",
+        f"with a 3 m lead-in (so that a camera 1.5 m back is in the pipe) and {cracks_text(R['course'].sw)} between the "
+        "tees, centred where the beams of a frame on the 0.05 m grid land (the study's cracks were gaps between segments, "
+        "5.2): `examples/study_replication_network*.yaml`.",
         "- **Verdict rules** (in `pipescan/replication_claims.py`): Hough jitter agrees when range/median is 10-40 %; the "
         "dot minimum when it lies in (67, 127] (the study stepped by 30); camera distance when Algorithm 1 names the T at "
         "least one frame spacing earlier at 1.5 m than at 0.5 m; tables when the majority cell over seeds equals the "

@@ -201,7 +201,33 @@ def grid_points(sw: Sweep) -> list:
     return [dict(zip(keys, c)) for c in combos]
 
 
-_VALID: dict = {}  # sha256 of a point's config -> its resolved-config hash, within this process
+_VALID: dict = {}  # index key of a point's config -> its resolved-config hash, within this process
+
+
+def index_key(cfg: dict) -> str:
+    """The key of a config in the validation index: its sha256 together with the contents of the
+    files it names (the network spec, preset files), so that an edited spec is prepared again and
+    not served the hash of its old contents."""
+    from .manifest import sha256
+    from .paths import find_scene
+
+    files = {}
+    stack = [cfg]
+    while stack:
+        o = stack.pop()
+        if isinstance(o, dict):
+            stack.extend(o.values())
+        elif isinstance(o, list):
+            stack.extend(o)
+        elif isinstance(o, str) and len(o) < 4096:
+            p = Path(o) if o.endswith((".yaml", ".yml")) else None
+            if p is None and o == cfg.get("network"):
+                p = find_scene(o)
+            if p is not None and p.is_file():
+                import hashlib
+
+                files[o] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return sha256({"config": cfg, "files": files}) if files else sha256(cfg)
 
 
 def validate_point(sw: Sweep, idx: int, values: dict, seed: int, cache: Path | None = None) -> tuple:
@@ -210,11 +236,10 @@ def validate_point(sw: Sweep, idx: int, values: dict, seed: int, cache: Path | N
     A config validated before (in this process, or by an earlier sweep with the same ``cache``,
     which keeps an index of the configs it rendered) is not prepared again.
     """
-    from .manifest import sha256
     from .render import config_hash, prepare
 
     cfg = point_config(sw, values, seed)
-    key = sha256(cfg)
+    key = index_key(cfg)
     if key in _VALID:
         return cfg, _VALID[key]
     idx_file = None if cache is None else cache / "index" / f"{key}.txt"
@@ -238,7 +263,7 @@ def remember_valid(cache: Path, cfg: dict, h: str) -> None:
     from .io import write_text
     from .manifest import sha256
 
-    write_text(cache / "index" / f"{sha256(cfg)}.txt", h + "\n")
+    write_text(cache / "index" / f"{index_key(cfg)}.txt", h + "\n")
 
 
 def default_cache() -> Path:

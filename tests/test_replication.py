@@ -115,3 +115,24 @@ def test_evaluation_cache_follows_the_detector_code(monkeypatch):
     assert k1 == S.evaluation_key(dict(task))
     monkeypatch.setitem(S._CODE_SHA, "sha", "another detector version")
     assert S.evaluation_key(task) != k1
+
+
+def test_validation_index_follows_the_network_file(tmp_path, monkeypatch):
+    """Found for issue 15: the sweep's validation index was keyed by the config alone, so an edited network
+    spec (same path) was served the render hash of its old contents and its old, cached render."""
+    spec = tmp_path / "net.yaml"
+    doc = {"name": "net", "bore_mm": 100, "segments": [{"kind": "straight", "length_mm": 400}]}
+    spec.write_text(yaml.safe_dump(doc))
+    sw = S.Sweep(base={"network": str(spec), "chord_tol_mm": 1.0, "seed": 1,
+                       "trajectory": {"start_m": 0.05, "spacing_m": 0.1, "max_frames": 2},
+                       "ring_head": {"count": 8}, "tof": {"preset": "ideal"}}, source="test")
+    cache = tmp_path / "cache"
+    monkeypatch.setattr(S, "_VALID", {})
+    cfg, h1 = S.validate_point(sw, 0, {}, 1, cache)
+    S.remember_valid(cache, cfg, h1)
+    monkeypatch.setattr(S, "_VALID", {})
+    assert S.validate_point(sw, 0, {}, 1, cache)[1] == h1  # the index serves an unchanged spec
+    doc["segments"][0]["length_mm"] = 500
+    spec.write_text(yaml.safe_dump(doc))
+    monkeypatch.setattr(S, "_VALID", {})
+    assert S.validate_point(sw, 0, {}, 1, cache)[1] != h1
