@@ -19,6 +19,13 @@ means something is closer than the sensor can measure (``short``: an obstacle); 
 no-return value in ``meta['no_return_value']`` (5.0 for the study's V-REP sensor) counts as a
 missing return.
 
+With ``pose_fit`` the beam hit points ``origin + t dir`` go to
+:func:`pipescan.detect.sectors.fit_pipe_pose`: the residuals are measured against the fitted pipe
+(a robot off the axis or tilted still reads straight) where that puts more beams on the wall, and
+the robot's offset and tilt are reported (``Detection.axis_offset_mm`` / ``axis_tilt_deg``).
+``detect(frame, axis=...)`` judges against an axis held from earlier frames. The fast straight path
+(every beam within ``tol_mm`` of one range) reports the first-harmonic offset and no tilt.
+
 ``calibrate(frames)`` on a straight-pipe run sets the nominal diameter and widens the thresholds to
 ``noise_k`` times the measured residual scatter (never below the preset floors).
 """

@@ -38,10 +38,15 @@ Pipeline (one frame, all vectorized; no Python loop over dots)
    two); the gap between the rays is a consistency check (``gap_max_mm``). Its parameter ``t`` is
    the range along the beam, so the dots give exactly what a ToF ring gives.
 7. **Sectors**: :func:`pipescan.detect.sectors.analyse` on the triangulated ranges (missing dots =
-   no return), giving the label, side, angle and distance ahead; the diameter is 2 x the mean
-   radial distance of the straight-wall points from the robot axis.
-8. **Local profile**: ``cv2.fitEllipseDirect`` on the 3D wall points projected on the ring plane:
-   ``Dmax``, ``Dmin``, ovality ``(Dmax - Dmin) / Dnom`` and the deepest inward deviation (dent).
+   no return) and wall points, giving the label, side, angle and distance ahead. With ``pose_fit``
+   the wall is judged against a cylinder fitted to the wall points
+   (:func:`pipescan.detect.sectors.fit_pipe_pose`: the robot's offset and tilt in the pipe, in
+   ``Detection.axis_offset_mm`` / ``axis_tilt_deg``) where it puts more dots on the wall than the
+   robot axis does; the diameter is then the fitted one, else 2 x the mean radial distance of the
+   straight-wall points from the robot axis. ``detect(frame, axis=...)`` judges against a held axis.
+8. **Local profile**: ``cv2.fitEllipseDirect`` on the 3D wall points projected on the ring plane
+   (relative to the fitted axis at each point's station, where there is one): ``Dmax``, ``Dmin``,
+   ovality ``(Dmax - Dmin) / Dnom`` and the deepest inward deviation (dent).
 """
 
 from __future__ import annotations

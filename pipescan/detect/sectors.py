@@ -11,6 +11,12 @@ within ``tol_mm`` of it), which gives the diameter ``D = 2 (r0 + t0 sin(alpha))`
 residual is expressed as a *radial* wall displacement ``(t - t0) sin(alpha)`` in mm, the quantity a
 dent, an obstacle or an opening changes.
 
+Pipe pose. Given each beam's wall point, :func:`analyse` also fits the pipe's axis and radius
+(:func:`fit_pipe_pose`) and, where that puts at least ``pose_min_gain_frac`` of the beams more on
+the wall than the bore centred on the robot, uses each point's radial deviation from the fitted
+cylinder as its residual and ``2 R`` as the diameter (a decentred or tilted robot then reads a
+straight pipe). The rules below are the same either way.
+
 Beam classes: ``ok`` (|residual| <= tol), ``far`` (residual > far_mm, or no return), ``near``
 (residual < -near_mm, or a below-minimum-range status), ``neutral`` (in between, or a status that
 says nothing). ``neutral`` beams deviating the same way by more than ``tol`` next to a ``near`` /
