@@ -96,17 +96,19 @@ def range_sign(geo) -> np.ndarray:
 
 
 def _circular_nanmedian(x: np.ndarray, order: np.ndarray, window: int) -> np.ndarray:
-    """Running median of ``x`` (n,) over ``window`` neighbours in circular ``order``, NaN ignored."""
+    """Running median of ``x`` (n,) over ``window`` neighbours in circular ``order``, NaN ignored
+    (NaN where a whole window is NaN)."""
     n = len(x)
     h = max(1, window // 2)
     xs = x[order]
     idx = (np.arange(n)[:, None] + np.arange(-h, h + 1)[None, :]) % n
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            med = np.nanmedian(xs[idx], axis=1)
+    W = np.sort(xs[idx], axis=1)  # NaN last
+    cnt = np.sum(np.isfinite(W), axis=1)
+    rows = np.arange(n)
+    lo = np.maximum(cnt - 1, 0) // 2
+    hi = np.maximum(cnt, 1) // 2
+    hi = np.where(cnt % 2 == 1, lo, hi)
+    med = np.where(cnt > 0, 0.5 * (W[rows, lo] + W[rows, np.minimum(hi, W.shape[1] - 1)]), np.nan)
     out = np.empty(n)
     out[order] = med
     return out

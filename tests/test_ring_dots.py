@@ -1,0 +1,167 @@
+"""``ring``'s dot choice (pipescan/detect/dots.py): first hit along the laser ray, continuity around
+the ring, against planted specular ghosts and speckle; and dots found on rendered walls of every
+shipped pipe material, scored against the ray-cast beam hits projected into the image.
+
+Synthetic geometry: 640x480, 100 deg, camera 0.15 m behind the ring, 127 dots (sigma 0.7 px,
+amplitude 200 over 8). A ghost is a spot of the same shape farther along the dot's band (larger
+range: larger image radius here), brighter than the dot, as the light reflected by a polished wall
+shows (issue 14: 3620 DN of speckle against a 2219 DN dot).
+"""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pipescan.detect import make_detector
+from pipescan.detect.dots import _circular_nanmedian, candidates, range_sign, red_site_mask
+from pipescan.detect.synthetic import PipeScene, SyntheticCamera, render_spots
+from pipescan.frames import CameraFrame
+from pipescan.ringhead import RingHead
+
+
+@pytest.fixture(scope="module")
+def cam():
+    return SyntheticCamera(ring=RingHead())
+
+
+def planted(cam, emitters, shift_px, gain, noise=0.0, seed=0):
+    """A straight-pipe frame with a spot ``gain`` x the dot's amplitude ``shift_px`` along each listed
+    emitter's band (radially, away from the projected axis: > 0 = farther along the laser ray)."""
+    fr, tr = cam.frame(PipeScene(0.05), noise_sigma=noise, rng=np.random.default_rng(seed))
+    det = make_detector("ring")
+    centre = det._geometry(_g(fr)).centre
+    uv = tr["uv"][emitters]
+    d = uv - centre
+    ghost = uv + shift_px * d / np.linalg.norm(d, axis=1, keepdims=True)
+    add = render_spots(fr.image.shape[:2], ghost, gain * tr["amplitude"][emitters], cam.sigma_px)
+    img = fr.image.astype(np.float64)
+    img[..., 0] += add
+    return CameraFrame(np.clip(np.round(img), 0, 255).astype(np.uint8), fr.meta), tr
+
+
+def _g(fr):
+    from pipescan.detect.base import validate_camera_frame
+
+    return validate_camera_frame(fr)
+
+
+GHOSTS = list(range(3, 127, 9))  # 14 emitters spread around the ring
+
+
+def test_brighter_ghosts_farther_along_the_band_are_not_taken(cam):
+    fr, tr = planted(cam, GHOSTS, 9.0, 1.2)
+    det = make_detector("ring")
+    m = det.measure(fr)
+    err = np.hypot(*(m["uv"] - tr["uv"]).T)
+    assert m["n_dots"] == 127
+    # the true dots (a ghost 9 px away would be 9 px off)
+    assert np.nanmax(err[GHOSTS]) < 0.3, np.nanmax(err[GHOSTS])  # clean frame: <= 0.26 px (uint8 spots)
+    assert det.detect(fr).label == "straight"
+
+
+def test_brightest_pixel_rule_would_take_them(cam):
+    """The test above can fail: taking the band's brightest pixel (the rule before issue 14) lands on
+    every ghost."""
+    fr, tr = planted(cam, GHOSTS, 9.0, 1.2)
+    det = make_detector("ring", dot_continuity_px=1e-6, dot_strong_rel=1.0)  # = strongest candidate only
+    m = det.measure(fr)
+    err = np.hypot(*(m["uv"] - tr["uv"]).T)
+    assert np.sum(m["found"][GHOSTS] & (err[GHOSTS] > 5)) >= len(GHOSTS) - 2  # measured: 13 of 14
+
+
+def test_nearer_isolated_speckle_loses_to_continuity(cam):
+    """Speckle before the dot (nearer along the band) is the first hit, but off the ring's smooth
+    curve: the candidate on the curve is taken."""
+    fr, tr = planted(cam, GHOSTS, -6.0, 0.8)
+    m = make_detector("ring").measure(fr)
+    err = np.hypot(*(m["uv"] - tr["uv"]).T)
+    assert m["n_dots"] == 127 and np.nanmax(err[GHOSTS]) < 0.3
+
+
+def test_ghosts_under_noise(cam):
+    fr, tr = planted(cam, GHOSTS, 9.0, 1.5, noise=40.0 / 5, seed=3)  # dot SNR 25
+    m = make_detector("ring").measure(fr)
+    err = np.hypot(*(m["uv"] - tr["uv"]).T)
+    assert m["found"][GHOSTS].sum() >= len(GHOSTS) - 1
+    assert np.nanmax(np.where(m["found"][GHOSTS], err[GHOSTS], 0)) < 0.5
+
+
+def test_a_branch_mouth_keeps_its_step(cam):
+    """Continuity must not pull a real opening back onto the wall: a tee still reads as a tee."""
+    fr, _ = cam.frame(PipeScene(0.05, "tee", sides=("right",), feature_x_m=0.06))
+    d = make_detector("ring").detect(fr)
+    assert d.label == "t_junction" and "right" in d.sides
+
+
+def test_candidates_and_median_helpers(cam):
+    fr, tr = cam.frame(PipeScene(0.05))
+    det = make_detector("ring")
+    geo = det._geometry(_g(fr))
+    g = cv2.GaussianBlur(fr.image[..., 0].astype(np.float32)[geo.roi[1]:geo.roi[3], geo.roi[0]:geo.roi[2]], (0, 0), 0.8)
+    v = g.ravel()[geo.band_index]
+    R, A = candidates(v, geo, 20.0, 4, 4.0)
+    # every dot is its band's strongest candidate, within a radial bin (1 px) of the truth
+    rho_true = np.hypot(*(tr["uv"] - geo.centre).T)
+    assert np.nanmax(np.abs(R[:, 0] - rho_true)) < 1.0
+    assert np.all(range_sign(geo) == 1.0)  # camera behind the ring: radius grows with range
+    x = np.arange(10, dtype=float)
+    x[4] = np.nan
+    med = _circular_nanmedian(x, np.arange(10), 3)
+    assert med[0] == pytest.approx(np.median([9, 0, 1])) and med[4] == pytest.approx(4.0)
+    M = red_site_mask((4, 4), "RGGB", 1, 0)
+    assert M[0, 1] == 1 and M[0, 0] == 0 and M[1, 1] == 0 and M.sum() == 4
+
+
+# --- rendered walls --------------------------------------------------------------------------
+MATERIALS = ("polished_steel", "machined_steel", "mill_scale_steel", "rusted_steel", "pvc")
+# Measured on these frames (2026-12-17; 64 dots, 320x240, spp 1, max_depth 6, IMX477): dots found
+# within 1 px of the true beam hit with the dot choice / with the brightest-pixel rule: polished 62 / 59,
+# machined 60 / 60 (2 / 3 found elsewhere), mill scale, rust and PVC 64 / 64. Floors: one below,
+# so that polished fails with the old rule.
+MIN_CORRECT = {"polished_steel": 61, "machined_steel": 59, "mill_scale_steel": 63, "rusted_steel": 63, "pvc": 63}
+
+
+def _truth_uv(fr):
+    m = fr.camera.meta
+    P = np.asarray(m["beam_truth"]["point"], float)
+    T = np.asarray(m["T_world_from_robot"], float) @ np.asarray(m.get("T_robot_from_camera_true", m["T_robot_from_camera"]), float)
+    Tc = np.linalg.inv(T)
+    rv, _ = cv2.Rodrigues(Tc[:3, :3])
+    uv, _ = cv2.projectPoints(P.reshape(-1, 1, 3), rv, Tc[:3, 3], np.asarray(m["K"], float), np.asarray(m["dist"], float))
+    return uv.reshape(-1, 2)
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    from pipescan.dataset import load_run
+    from pipescan.render import prepare, run
+
+    root = tmp_path_factory.mktemp("walls")
+    out = {}
+    for mat in MATERIALS:
+        spec = root / f"straight_{mat}.yaml"
+        spec.write_text(f"name: straight_{mat}\nbore_mm: 100\nwall_mm: 4\nmaterial: {mat}\n"
+                        "segments:\n  - {kind: straight, length_mm: 2000}\n")
+        cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 7,
+               "trajectory": {"start_m": 0.5, "max_frames": 1}, "ring_head": {"count": 64},
+               "camera": {"width": 320, "height": 240, "fov_x_deg": 90}, "render": {"spp": 1, "max_depth": 6},
+               "sensor": {"preset": "imx477"}}
+        run(prepare(cfg), root / mat, progress=False)
+        out[mat] = load_run(root / mat)[0]
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mat", MATERIALS)
+def test_dots_on_rendered_walls(rendered, mat):
+    fr = rendered[mat]
+    m = make_detector("ring").measure(fr.camera)
+    err = np.hypot(*(m["uv"] - _truth_uv(fr)).T)
+    correct = m["found"] & (err < 1.0)
+    wrong = m["found"] & ~(err < 1.0)
+    assert correct.sum() >= MIN_CORRECT[mat], (correct.sum(), wrong.sum())
+    assert wrong.sum() <= 2
+    # Bayer frame, demosaiced: the centroid's error on the true dots (measured median 0.17-0.25 px)
+    assert np.median(err[correct]) < 0.35
