@@ -343,3 +343,84 @@ def plane_wall(center, normal, half_size_m: float = 1.0, bsdf: dict | None = Non
     T = L.frames_along(np.asarray(center, float)[None], np.asarray(normal, float)[None])[0]
     T[:3, :3] *= float(half_size_m)
     return {"type": "rectangle", "to_world": mi.ScalarTransform4f(T), "bsdf": bsdf or diffuse_bsdf()}
+
+
+# --- Monte Carlo noise of a render against the sensor's temporal noise -------------------------------
+def sensor_temporal_sigma_dn(radiance_r: np.ndarray, sensor, f_number: float, wavelength_m: float) -> np.ndarray:
+    """EMVA 1288 temporal noise (DN rms) of a red-filtered pixel at the mean radiance ``radiance_r``.
+
+    ``sigma_y^2 = K^2 (mu_e + mu_dark + sigma_r^2) + 1/12``: shot noise of the photo charge
+    ``mu_e = QE_R mu_p``, dark shot noise, read noise at the analog gain, quantisation
+    (``K`` = total gain in DN/e-). PRNU and DSNU are fixed patterns, not temporal noise.
+    """
+    from . import sensor as S
+
+    mu_p = S.mean_photons_per_pixel(radiance_r, sensor.pixel_pitch_m, sensor.exposure_s, f_number, wavelength_m,
+                                    sensor.lens_transmittance)
+    mu_e = sensor.qe[0] * mu_p
+    dark = S.dark_current_at(sensor) * sensor.exposure_s
+    K = sensor.total_gain_dn_per_e
+    return np.sqrt(K * K * (mu_e + dark + S.read_noise_at_gain(sensor) ** 2) + 1.0 / 12.0)
+
+
+def dn_per_radiance(sensor, f_number: float, wavelength_m: float) -> float:
+    """Mean DN per W m^-2 sr^-1 above the black level on a red site (the EMVA chain's slope)."""
+    from . import sensor as S
+
+    p1 = float(S.mean_photons_per_pixel(1.0, sensor.pixel_pitch_m, sensor.exposure_s, f_number, wavelength_m,
+                                        sensor.lens_transmittance))
+    return sensor.total_gain_dn_per_e * sensor.qe[0] * p1
+
+
+def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), spp: int | None = None,
+                 dot_radius_px: float = 1.5, guard_px: float = 4.0) -> dict:
+    """Monte Carlo noise of ``renderer`` against ``sensor`` temporal noise, in the dots and the background.
+
+    Two renders of one scene with independent sampler seeds ``A``, ``B`` (R channel, after the
+    camera PSF ``psf_sigma_px``, as the sensor sees them): the per-pixel render variance is
+    ``var(A - B) / 2`` (the two are independent and unbiased), the mean ``(A + B) / 2``. Both are
+    taken to DN with the EMVA chain's slope (:func:`dn_per_radiance`, red site), and compared with
+    :func:`sensor_temporal_sigma_dn` at that mean. Regions: **dots** = pixels within
+    ``dot_radius_px`` of a projected beam hit (the ray-cast truth); **background** = the pixels
+    farther than ``guard_px`` from every hit. Per region, ``ratio`` = RMS render sigma / RMS sensor
+    sigma (RMS over pixels, so isolated fireflies count with their full weight), ``ratio_p999`` =
+    the 99.9th percentile of the per-pixel ratio.
+
+    Returns ``{"dots": {...}, "background": {...}, "spp", "seconds_per_frame"}``.
+    """
+    from .optics import apply_psf
+
+    spp = renderer.spp if spp is None else int(spp)
+    old = renderer.spp
+    renderer.spp = spp
+    try:
+        t0 = time.perf_counter()
+        imgs = [renderer.render(pose, seed=int(s))["radiance"][..., 0] for s in seeds[:2]]
+        dt = (time.perf_counter() - t0) / 2
+    finally:
+        renderer.spp = old
+    sig = renderer.camera.psf_sigma_px
+    A, B = (apply_psf(np.asarray(i, np.float64)[..., None], sig)[..., 0] for i in imgs)
+    lam = renderer.laser.wavelength_nm * 1e-9
+    f = renderer.camera.f_number
+    g = dn_per_radiance(sensor, f, lam)
+    var_r = 0.5 * ((A - B) * g) ** 2
+    s_sens = sensor_temporal_sigma_dn(0.5 * (A + B), sensor, f, lam)
+    hits = renderer.beam_hits()
+    uv = renderer.project(hits["points"][hits["valid"]])
+    h, w = A.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    dmin = np.full((h, w), np.inf)
+    for u, v in uv:  # 127 dots: a few ms
+        if np.isfinite(u):
+            np.minimum(dmin, np.hypot(xs - u, ys - v), out=dmin)
+    out = {"spp": spp, "seconds_per_frame": dt, "seeds": tuple(int(s) for s in seeds[:2])}
+    for name, m in (("dots", dmin <= dot_radius_px), ("background", dmin > guard_px)):
+        rr = np.sqrt(var_r[m])
+        ss = s_sens[m]
+        out[name] = {"pixels": int(m.sum()), "render_sigma_dn": float(np.sqrt(np.mean(rr ** 2))),
+                     "sensor_sigma_dn": float(np.sqrt(np.mean(ss ** 2))),
+                     "ratio": float(np.sqrt(np.mean(rr ** 2)) / np.sqrt(np.mean(ss ** 2))),
+                     "ratio_p999": float(np.percentile(rr / ss, 99.9)) if m.any() else float("nan"),
+                     "mean_signal_dn": float(np.mean(0.5 * (A + B)[m]) * g)}
+    return out

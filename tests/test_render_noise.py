@@ -1,0 +1,85 @@
+"""Monte Carlo noise of the camera render against the sensor's temporal noise (issue 14, part 5).
+
+``pipescan.camera.render.render_noise``: two renders with different sampler seeds, render variance
+var(A - B) / 2 per pixel in DN (EMVA slope of a red site), against the EMVA 1288 temporal sigma at
+that signal, in the dots and in the background. Small scene (160x120, 32 dots, 100 mm straight
+pipe, camera 0.15 m back, 90 deg FoV, IMX477, ptracer) so that the whole file runs in seconds.
+Figures at 640x480 per material: ``benchmarks/accuracy_render_noise.py`` and docs/camera.md.
+"""
+
+import numpy as np
+import pytest
+
+from pipescan.camera.render import dn_per_radiance, render_noise, sensor_temporal_sigma_dn
+from pipescan.camera.sensor import load_sensor_preset, simulate
+from pipescan.rng import child_rng
+
+
+def test_sensor_sigma_is_the_emva_temporal_noise():
+    """The formula against the sensor model itself: the EMVA difference of two frames of one
+    radiance (PRNU and DSNU cancel), at a dark, a mid and a bright level (mono IMX477, red QE)."""
+    cam = load_sensor_preset("imx477", bayer=None, qe=(0.5,))
+    g = dn_per_radiance(cam, 2.0, 650e-9)
+    for dn in (0.0, 40.0, 1500.0):
+        L = np.full((200, 200), dn / g)
+        a = simulate(L, cam, 2.0, 650e-9, child_rng(1, "a"))["dn"].astype(float)
+        b = simulate(L, cam, 2.0, 650e-9, child_rng(1, "b"))["dn"].astype(float)
+        measured = np.sqrt(np.var(a - b) / 2)
+        model = float(sensor_temporal_sigma_dn(L[0, 0], cam, 2.0, 650e-9))
+        assert measured == pytest.approx(model, rel=0.04), (dn, measured, model)
+        if dn > 0:  # and the slope: mean DN above black per radiance
+            assert np.mean(a) - cam.black_level_dn == pytest.approx(dn, rel=0.01)
+
+
+def _renderer(material, tmp_path, spp=None):
+    from pipescan import backend
+    from pipescan.render import build_sensors, prepare
+    from pipescan.trajectory import frames
+
+    spec = tmp_path / f"straight_{material}.yaml"
+    spec.write_text(f"name: straight_{material}\nbore_mm: 100\nwall_mm: 4\nmaterial: {material}\n"
+                    "segments:\n  - {kind: straight, length_mm: 2000}\n")
+    cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 5, "trajectory": {"start_m": 0.5, "max_frames": 1},
+           "ring_head": {"count": 32}, "camera": {"width": 160, "height": 120, "fov_x_deg": 90},
+           "render": {} if spp is None else {"spp": spp}, "sensor": {"preset": "imx477"}}
+    setup = prepare(cfg)
+    backend.select_variant(*setup.backend)
+    r, _ = build_sensors(setup)
+    T = next(iter(frames(setup.network, setup.trajectory)))[2]
+    return r, setup.sensor, T
+
+
+@pytest.fixture(scope="module")
+def mill(tmp_path_factory):
+    return _renderer("mill_scale_steel", tmp_path_factory.mktemp("mill"))
+
+
+def test_same_seed_gives_no_render_noise(mill):
+    r, cam, T = mill
+    m = render_noise(r, cam, T, seeds=(3, 3))
+    assert m["dots"]["ratio"] < 1e-3 and m["background"]["ratio"] < 1e-3
+    assert m["dots"]["pixels"] > 0 and m["background"]["pixels"] > 1000
+
+
+@pytest.fixture(scope="module")
+def mill_noise(mill):
+    r, cam, T = mill
+    return {spp: render_noise(r, cam, T, seeds=(1, 2), spp=spp) for spp in (1, 4)}
+
+
+def test_dot_noise_is_monte_carlo_variance(mill, mill_noise):
+    """In the dots the render noise falls as 1/sqrt(spp): it is variance (which light paths each
+    dot gets: the emitter is drawn at random for every path), not a feature of the light."""
+    a, b = mill_noise[1]["dots"]["ratio"], mill_noise[4]["dots"]["ratio"]
+    assert b / a == pytest.approx(0.5, rel=0.3), (a, b)
+    assert mill_noise[1]["spp"] == mill[0].spp == 1  # the default
+
+
+# Measured with this scene at the default spp 1 (2026-12-17): mill scale: dots 3-5, background
+# 15-30; at 640x480 see docs/camera.md (polished steel: background 250, isolated fireflies).
+# The goal is <= 1/3 in both.
+@pytest.mark.xfail(strict=True, reason="finding: the default render (ptracer, 1 spp) is 3-300x noisier "
+                   "than the sensor, worst in the background of polished steel; docs/camera.md")
+def test_default_render_noise_is_3x_below_the_sensor(mill_noise):
+    m = mill_noise[1]
+    assert m["dots"]["ratio"] <= 1 / 3 and m["background"]["ratio"] <= 1 / 3, m
