@@ -55,7 +55,7 @@ def test_cylinder_fit_is_exact_on_exact_points(dets, off_mm, tilt_deg):
     # noise-free wall points: the second-order terms make the tilt observable, and the fit finds it
     sc = PipeScene(R, robot_offset_m=tuple(v / 1e3 for v in off_mm), robot_tilt_deg=tilt_deg)
     t, P = wall_points(sc, RING)
-    cfg = dets[1].config
+    cfg = dets[0].config  # ring's preset fits the tilt
     f = fit_pipe_pose(P, np.isfinite(t), RING.phi, cfg)
     assert f["ok"] and f["model"] == "cylinder"
     assert abs(f["radius_m"] - R) < 2e-6
@@ -68,6 +68,7 @@ def test_insignificant_tilt_is_taken_as_zero(dets):
     # centred robot, noisy points: the tilt is not observable, so the circle is kept (tilt 0)
     t, P = wall_points(PipeScene(R), RING)
     P = P + np.random.default_rng(0).normal(0, 5e-5, P.shape)
+    # beam-residual's point noise is calibrated (0.1 mm from 0.2 mm range noise): at least the 0.05 mm here
     f = fit_pipe_pose(P, np.isfinite(t), RING.phi, dets[1].config)
     assert f["ok"] and f["model"] == "circle" and f["tilt_deg"] == (0.0, 0.0)
     assert np.hypot(*f["offset_mm"]) < 0.1

@@ -91,6 +91,7 @@ class SectorThresholds:
     pose_iterations: int
     pose_tilt_k: float
     pose_min_gain_frac: float
+    pose_fit_tilt: bool
 
 from ..labels import side_of_angle
 
@@ -552,7 +553,7 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
     drop out). Stage 2: the full cylinder (with the tilt prior) on the stage-1 inliers only, up to
     ``pose_iterations`` steps, so that points far along a branch cannot tilt the axis.
 
-    Model choice. The tilted cylinder is kept only when its tilt is at least ``pose_tilt_k`` times
+    Model choice. With ``pose_fit_tilt`` false only the stage-1 circle is fitted. The tilted cylinder is kept only when its tilt is at least ``pose_tilt_k`` times
     its standard error and it does not move the bore at the station (``c + a x0``) by more than the
     inlier gate from the circle's; else the result is the stage-1 circle (``model: circle``: tilt
     taken as 0, the offset is the apparent one at the station, ``tilt_deg`` (0, 0)).
@@ -651,6 +652,8 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
         cz += (c12 * b1 + c22 * b2 + c23 * b3) / det
         R += (c13 * b1 + c23 * b2 + c33 * b3) / det
     x1 = np.array([cy, cz, 0.0, 0.0, R])
+    if not cfg.pose_fit_tilt:
+        return _pose_result(x1, None, "circle", Q, iv, n, phi, gate, cfg)
     ay = az = 0.0
     M5 = np.ones((5, len(Q)))
     prior = np.diag([0.0, 0.0, lam2, lam2, 0.0])
