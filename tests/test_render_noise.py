@@ -75,9 +75,9 @@ def test_dot_noise_is_monte_carlo_variance(mill, mill_noise):
     assert mill_noise[1]["spp"] == mill[0].spp == 1  # the default
 
 
-# Measured with this scene at the default spp 1 (2026-12-17): mill scale: dots 3-5, background
-# 15-30; at 640x480 see docs/camera.md (polished steel: background 250, isolated fireflies).
-# The goal is <= 1/3 in both.
+# Measured with this scene (2026-12-17), render sigma / sensor sigma, dots / background: mill scale
+# 2.4 / 6.9 at spp 1 (the default), 1.0 / 3.4 at spp 4; polished steel 7.7 / 33 and 2.0 / 35 (its
+# background fireflies do not fall with spp). At 640x480 see docs/camera.md. The goal is <= 1/3.
 @pytest.mark.xfail(strict=True, reason="finding: the default render (ptracer, 1 spp) is 3-300x noisier "
                    "than the sensor, worst in the background of polished steel; docs/camera.md")
 def test_default_render_noise_is_3x_below_the_sensor(mill_noise):

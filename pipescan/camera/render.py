@@ -373,7 +373,7 @@ def dn_per_radiance(sensor, f_number: float, wavelength_m: float) -> float:
 
 
 def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), spp: int | None = None,
-                 dot_radius_px: float = 1.5, guard_px: float = 4.0) -> dict:
+                 dot_radius_px: float = 3.0, guard_px: float = 4.0) -> dict:
     """Monte Carlo noise of ``renderer`` against ``sensor`` temporal noise, in the dots and the background.
 
     Two renders of one scene with independent sampler seeds ``A``, ``B`` (R channel, after the
@@ -382,7 +382,8 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     taken to DN with the EMVA chain's slope (:func:`dn_per_radiance`, red site), and compared with
     :func:`sensor_temporal_sigma_dn` at that mean. Regions: **dots** = pixels within
     ``dot_radius_px`` of a projected beam hit (the ray-cast truth); **background** = the pixels
-    farther than ``guard_px`` from every hit. Per region, ``ratio`` = RMS render sigma / RMS sensor
+    farther than ``guard_px`` from every hit; pixels whose mean is above the full well are left out
+    (the sensor clips them: no temporal noise, and the render's is clipped away). Per region, ``ratio`` = RMS render sigma / RMS sensor
     sigma (RMS over pixels, so isolated fireflies count with their full weight), ``ratio_p999`` =
     the 99.9th percentile of the per-pixel ratio.
 
@@ -404,8 +405,12 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     lam = renderer.laser.wavelength_nm * 1e-9
     f = renderer.camera.f_number
     g = dn_per_radiance(sensor, f, lam)
-    var_r = 0.5 * ((A - B) * g) ** 2
+    # the sensor clips at its full well: a pixel saturated in the mean shows neither noise
+    sat_dn = sensor.total_gain_dn_per_e * sensor.full_well_e
+    Ad, Bd = np.minimum(A * g, sat_dn), np.minimum(B * g, sat_dn)
+    var_r = 0.5 * (Ad - Bd) ** 2
     s_sens = sensor_temporal_sigma_dn(0.5 * (A + B), sensor, f, lam)
+    unsat = 0.5 * (A + B) * g < sat_dn
     hits = renderer.beam_hits()
     uv = renderer.project(hits["points"][hits["valid"]])
     h, w = A.shape
@@ -415,10 +420,11 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
         if np.isfinite(u):
             np.minimum(dmin, np.hypot(xs - u, ys - v), out=dmin)
     out = {"spp": spp, "seconds_per_frame": dt, "seeds": tuple(int(s) for s in seeds[:2])}
-    for name, m in (("dots", dmin <= dot_radius_px), ("background", dmin > guard_px)):
+    for name, m0 in (("dots", dmin <= dot_radius_px), ("background", dmin > guard_px)):
+        m = m0 & unsat
         rr = np.sqrt(var_r[m])
         ss = s_sens[m]
-        out[name] = {"pixels": int(m.sum()), "render_sigma_dn": float(np.sqrt(np.mean(rr ** 2))),
+        out[name] = {"pixels": int(m.sum()), "saturated_pixels": int((m0 & ~unsat).sum()), "render_sigma_dn": float(np.sqrt(np.mean(rr ** 2))),
                      "sensor_sigma_dn": float(np.sqrt(np.mean(ss ** 2))),
                      "ratio": float(np.sqrt(np.mean(rr ** 2)) / np.sqrt(np.mean(ss ** 2))),
                      "ratio_p999": float(np.percentile(rr / ss, 99.9)) if m.any() else float("nan"),
