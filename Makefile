@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo study test setup bench accuracy stress clean mutation replication
+.PHONY: demo study test test-thorough setup bench accuracy stress clean mutation replication
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "pipescan needs Python 3.11: install it or run make PYTHON=/path/to/python3.11"; exit 1; }
@@ -33,6 +33,10 @@ study: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# the long randomized and stress tests (more hypothesis examples, 200 stress runs): by hand
+test-thorough: $(STAMP)
+	PIPESCAN_THOROUGH=1 $(PY) -m pytest -q
+
 # docs/replication.md and docs/replication/*.png: the study's claims against pipescan's sweeps
 # (examples/study_replication_*.yaml; by hand, not in CI: up to an hour on 2 cores; renders are
 # cached in $$PIPESCAN_CACHE). make replication QUICK=1: the quick run (minutes), labelled as such.
@@ -41,7 +45,7 @@ replication: $(STAMP)
 
 # simulate_many under stress, 100 times in new processes (by hand; about 30 min on 2 cores)
 stress: $(STAMP)
-	@for i in $$(seq 1 100); do $(PY) -m pytest -q -p no:cacheprovider tests/test_tof_pipelined_stress.py >/dev/null 2>&1 \
+	@for i in $$(seq 1 100); do PIPESCAN_STRESS_RUNS=200 $(PY) -m pytest -q -p no:cacheprovider tests/test_tof_pipelined_stress.py >/dev/null 2>&1 \
 	  || { echo "stress run $$i failed"; exit 1; }; echo "stress run $$i passed"; done
 
 # mutation testing of the physics core with cosmic-ray (by hand, not in CI; see docs/testing.md).

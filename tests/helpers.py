@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+import os
+
 from pipescan.scene.network import Network
+
+# PIPESCAN_THOROUGH=1 (make test-thorough): the long versions of the randomized and stress tests.
+# CI runs the short ones; the long ones run by hand before a release.
+THOROUGH = os.environ.get("PIPESCAN_THOROUGH") == "1"
 
 MATS = {"m", "n"}
 

@@ -7,7 +7,7 @@ The conditions are the ones that broke the earlier worker-thread pipeline: ``dr.
 every object in Mitsuba's registry, so another thread making or freeing one during a frozen call
 aborted the process or raised ``assign_with_registry(): The number of registry entries ...``; and
 one frozen function replayed for another batch size returned the arrays of that size (a 44-frame
-wavefront came back with 64 frames). ``make stress`` runs this file 100 times in new processes.
+wavefront came back with 64 frames). ``make stress`` runs this file 100 times in new processes, 200 runs each.
 """
 
 from __future__ import annotations
@@ -20,7 +20,11 @@ import pytest
 
 from pipescan.ringhead import RingHead
 
-N_RUNS = int(os.environ.get("PIPESCAN_STRESS_RUNS", "200"))
+from helpers import THOROUGH
+
+# 40 runs in CI (each a different mix of batch sizes; ~1 min); 200 with PIPESCAN_THOROUGH=1, and
+# make stress runs 200 in each of 100 new processes
+N_RUNS = int(os.environ.get("PIPESCAN_STRESS_RUNS", "200" if THOROUGH else "40"))
 
 
 @pytest.fixture(scope="module")
