@@ -413,8 +413,11 @@ def claim_dots(R, figdir, pre, radii):
                f"{'within' if gap_m is not None and gap_m <= kern else 'beyond'} what the {kern} px dilation of 4.3.4 closes "
                f"(plot {pre}/{fig}, left).")
     elif gap_bad is not None and gap_bad > kern:
+        after = (f"straight recall falls to {_f(rec_bad)}" if rec_bad is not None else
+                 "HoughCircles finds no ring on the calibration frames (Algorithm 1 cannot even be calibrated)")
         why = (f"At {bad} dots the gaps ({gap_bad:.1f} px on a {med:.0f} px ring) are wider than the {kern} px dilation "
-               f"of 4.3.4 closes; the ring breaks into blobs and straight recall falls to {_f(rec_bad)} (plot {pre}/{fig}, left).")
+               f"of 4.3.4 closes; the ring breaks into blobs and {after} (plot {pre}/{fig}, left). The sub-pixel ring "
+               f"detector needs no continuous circle: minimum {rg.get('minimum')}.")
     else:
         why = (f"At {bad} dots the gaps ({_f(gap_bad, '{:.1f}')} px on a {_f(med, '{:.0f}')} px ring) are still closed "
                f"by the {kern} px dilation, yet straight recall falls to {_f(rec_bad)}: the ring stays continuous and "
@@ -450,7 +453,11 @@ def claim_camera_distance(R, figdir, pre):
                f"themselves meet the wall {g['reach_m']:.3f} m ahead of the ring at both distances, so the difference is "
                f"in how the image of the displaced dots reads, not in what they reach.")
     else:
-        why = (f"Where the dots land is set by the ring head, (R - r0) / tan(tilt) = {g['reach_m']:.3f} m ahead of the "
+        pre_txt = ""
+        sp_all = [d for x in xs for d in detection_distances(cd.select(**{ax.replace(".", "__"): x}), "study-pattern", "t_junction")]
+        if not any(d is not None for d in sp_all):
+            pre_txt = "Algorithm 1 names the T at no camera distance (row 4), so only the ring detector can show an effect. "
+        why = pre_txt + (f"Where the dots land is set by the ring head, (R - r0) / tan(tilt) = {g['reach_m']:.3f} m ahead of the "
                f"ring, whatever the camera distance; with the ring's image size held by the field of view, moving the "
                f"camera back only changes the viewing angle, and the T is first named at about the same path position "
                f"(plot {pre}/{fig}, the spread over seeds overlaps). Measured from the camera the warning is longer by "
@@ -661,16 +668,27 @@ def conditions_rows(R, figdir, pre):
 
 def _condition_cause(title, label, pts) -> str:
     nd = _mean([len(_sec(p, "study-quadrant").get("no_data_frames") or []) for p in pts])
+    errs = Counter(_sec(p, d)["error"] for p in pts for d in ("study-pattern", "study-quadrant", "beam-residual")
+                   if "error" in _sec(p, d))
+    extra = ""
+    if errs:
+        extra = ". Calibration failed: " + "; ".join(f"{e.replace('calibration failed: ', '')[:150]} ({n}x)" for e, n in errs.most_common(2))
+    if "tfmini" in label:
+        return (extra + ". The TFmini-S has a 0.1 m blind zone (its preset's min_range_m); in a 100 mm bore a beam tilted "
+                "30 deg from a 15 mm ring meets the wall (R - r0) / sin(tilt) = 70 mm away, inside it, so no beam returns")
+    if "centre" in title and label.startswith("offset 0 "):
+        title = "sensor"
     if "sensor" in title and "vrep" not in label:
         return (f". A real ToF unit reports a range with noise and status codes and integrates a cone instead of one "
                 f"exact ray, so per-beam straight bands fitted on a few frames are exceeded or missed "
-                f"({_f(nd, '{:.0f}')} frames without valid beams on average)")
+                f"({_f(nd, '{:.0f}')} frames without valid beams on average)" + extra)
     if "material" in title:
-        return ". The wall's reflectance and roughness set the dots' brightness and the ToF return's strength and multipath"
+        return (". The wall's reflectance and roughness set the dots' brightness and the ToF return's strength and "
+                "multipath" + extra)
     if "centre" in title:
         return (". Off the axis every beam's straight range changes (near wall shorter, far wall longer), and per-beam "
-                "bands calibrated on the straight stretch hold only while the offset stays what it was then")
-    return ""
+                "bands calibrated on the straight stretch hold only while the offset stays what it was then" + extra)
+    return extra
 
 
 def all_features_rows(R, figdir, pre):
@@ -709,7 +727,9 @@ def all_features_rows(R, figdir, pre):
     agree = acc["fusion"] is not None and acc["fusion"] >= best
     why = ("Fusion votes the camera's and the ToF ring's labels with their confidences: where one system is unsure the "
            "other decides" if agree else
-           "Fusion's weighted vote follows the more confident system and inherits its wrong labels where the two disagree")
+           f"Fusion ({_f(acc['fusion'], '{:.0%}')}) does not beat the better single system ({best:.0%}): its weighted vote "
+           "follows the more confident system, so where the two disagree it takes the wrong label about as often as "
+           "the right one")
     rows.append(row("beyond: every feature, both directions", "Combining both systems is better than either (5.3, A.1)",
                     "recommended, not tested", "accuracy " + ", ".join(f"{d} {_ms([_sec(p, d).get('accuracy') for p in af.points], '{:.0%}')}"
                                                                         for d in ("ring", "beam-residual", "fusion")),
