@@ -1,6 +1,7 @@
 """Pose-aware ``ring`` and ``beam-residual``: the pipe-pose fit (pipescan.detect.sectors.fit_pipe_pose)
 on synthetic scenes with the robot off the axis and tilted (pipescan.detect.synthetic)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -55,7 +56,7 @@ def test_cylinder_fit_is_exact_on_exact_points(dets, off_mm, tilt_deg):
     # noise-free wall points: the second-order terms make the tilt observable, and the fit finds it
     sc = PipeScene(R, robot_offset_m=tuple(v / 1e3 for v in off_mm), robot_tilt_deg=tilt_deg)
     t, P = wall_points(sc, RING)
-    cfg = dets[0].config  # ring's preset fits the tilt
+    cfg = dataclasses.replace(dets[0].config, pose_fit_tilt=True)
     f = fit_pipe_pose(P, np.isfinite(t), RING.phi, cfg)
     assert f["ok"] and f["model"] == "cylinder"
     assert abs(f["radius_m"] - R) < 2e-6
@@ -69,7 +70,7 @@ def test_insignificant_tilt_is_taken_as_zero(dets):
     t, P = wall_points(PipeScene(R), RING)
     P = P + np.random.default_rng(0).normal(0, 5e-5, P.shape)
     # beam-residual's point noise is calibrated (0.1 mm from 0.2 mm range noise): at least the 0.05 mm here
-    f = fit_pipe_pose(P, np.isfinite(t), RING.phi, dets[1].config)
+    f = fit_pipe_pose(P, np.isfinite(t), RING.phi, dataclasses.replace(dets[1].config, pose_fit_tilt=True))
     assert f["ok"] and f["model"] == "circle" and f["tilt_deg"] == (0.0, 0.0)
     assert np.hypot(*f["offset_mm"]) < 0.1
 
@@ -82,8 +83,8 @@ def test_issue_example_reads_straight(cam, dets):
     for det, fr in ((dets[0], cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]), (dets[1], range_frame(sc, RING, sigma_m=2e-4, seed=3))):
         d = det.detect(fr)
         assert d.label == "straight", (det.name, d.label)
-        assert abs(d.diameter_mm - 100.0) < 0.1
-        off, tilt = np.array(d.axis_offset_mm), np.radians(d.axis_tilt_deg)
+        assert abs(d.diameter_mm - 100.0) < 0.2  # the circle model: the unfitted tilt biases R by ~0.07 mm
+        off, tilt = np.array(d.axis_offset_mm), np.radians(d.axis_tilt_deg or (0.0, 0.0))
         assert abs(off[0] + 1e3 * x0 * tilt[0] - apparent) < 0.3 and abs(off[1] + 1e3 * x0 * tilt[1]) < 0.3
 
 

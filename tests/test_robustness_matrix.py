@@ -44,14 +44,20 @@ def setup():
     cam = SyntheticCamera(ring=RING)
     ring, beam = make_detector("ring"), make_detector("beam-residual")
     ring.calibrate([cam.frame(PipeScene(R), noise_sigma=2.0, rng=np.random.default_rng(9))[0]])
+    tilted = make_detector("ring", pose_fit_tilt=True)  # the tilt fit (off by default) on clean images
+    tilted.calibrate([cam.frame(PipeScene(R))[0]])
     beam.calibrate([range_frame(PipeScene(R), RING, sigma_m=1e-4, seed=s) for s in range(5)])
-    return cam, ring, beam
+    return cam, ring, beam, tilted
 
 
 @pytest.mark.parametrize("noise", list(NOISE))
 def test_matrix_synthetic(setup, noise):
-    cam, ring, beam = setup
+    cam, _, _, tilted = setup
     sig_img, sig_r = NOISE[noise]
+    # calibrated once per wall (noise level) on the centred robot, as the rendered benchmark does
+    ring, beam = make_detector("ring"), make_detector("beam-residual")
+    ring.calibrate([cam.frame(PipeScene(R), noise_sigma=sig_img, rng=np.random.default_rng(90 + k))[0] for k in range(2)])
+    beam.calibrate([range_frame(PipeScene(R), RING, sigma_m=sig_r, seed=90 + k) for k in range(5)])
     bad = []
     for (off, tilt), seed in zip(CASES, range(100)):
         o, t = off / math.sqrt(2), tilt / math.sqrt(2)
@@ -64,9 +70,11 @@ def test_matrix_synthetic(setup, noise):
                 app = apparent(d.axis_offset_mm, tl) - apparent((o, o), np.radians((t, t)))
                 err = [d.label != "straight", abs(d.diameter_mm - 100) > 0.5, np.hypot(*app) > 0.5]
                 if noise == "clean" and det is ring:
-                    # exact inputs: the tilt itself (second order) is found
-                    err += [np.hypot(d.axis_offset_mm[0] - o, d.axis_offset_mm[1] - o) > 0.5,
-                            np.hypot(*(np.degrees(tl) - t)) > 0.2]
+                    # exact inputs: with the tilt fit on, the tilt itself (second order) is found
+                    dt = tilted.detect(fr)
+                    tt = np.array(dt.axis_tilt_deg if dt.axis_tilt_deg is not None else (0.0, 0.0))
+                    err += [dt.label != "straight", np.hypot(dt.axis_offset_mm[0] - o, dt.axis_offset_mm[1] - o) > 0.5,
+                            np.hypot(*(tt - t)) > 0.2]
                 if any(err):
                     bad.append((det.name, off, tilt, d.label, round(d.diameter_mm, 2), d.axis_offset_mm, d.axis_tilt_deg))
     assert not bad, bad
@@ -90,7 +98,7 @@ def test_matrix_rendered_corner(tmp_path):
     # the apparent offset at the ring's station is what one rendered ring fixes
     for f in case:
         d = ring.detect(f.camera)
-        tl = np.radians(d.axis_tilt_deg)
+        tl = np.radians(d.axis_tilt_deg or (0.0, 0.0))
         o, t = 5.0 / math.sqrt(2), math.radians(2.0 / math.sqrt(2))
         app = apparent(d.axis_offset_mm, tl) - apparent((o, o), (t, t))
         assert np.hypot(*app) <= 0.5, (d.axis_offset_mm, d.axis_tilt_deg)

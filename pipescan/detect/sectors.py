@@ -434,7 +434,8 @@ def to_detection(res: dict, **details):
         d["pose"] = {k: pose[k] for k in ("ok", "reason", "model", "cylinder_reason", "radius_m", "offset_mm", "tilt_deg", "tilt_sigma_deg",
                                           "rms_mm", "n_inliers", "point_m", "direction") if k in pose}
         if pose["ok"]:
-            offset, tilt = tuple(pose["offset_mm"]), tuple(pose["tilt_deg"])
+            offset = tuple(pose["offset_mm"])
+            tilt = None if pose.get("model") == "circle" else tuple(pose["tilt_deg"])  # circle: tilt not measured
             d["tilt_sigma_deg"] = pose["tilt_sigma_deg"]
     if offset is None and res.get("linear_offset_mm") is not None:
         offset = tuple(res["linear_offset_mm"])

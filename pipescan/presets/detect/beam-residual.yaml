@@ -45,4 +45,4 @@ pose_max_tilt_deg: 4.0     # ... or a larger tilt (then the circle at the statio
 pose_iterations: 3         # Gauss-Newton steps of the tilted cylinder (after 3 of the circle)
 pose_tilt_k: 3.0           # keep the fitted tilt only when it is this many standard errors from 0 (else tilt 0)
 pose_min_gain_frac: 0.1    # the fitted pipe replaces the robot axis when it puts this fraction of the beams more on the wall
-pose_fit_tilt: true         # fit the tilt when significant (rendered VL53L4CD frames, 1 mm range steps, gave false 1-3 deg tilts at 5 mm / 2 deg: set false to keep tilt 0)
+pose_fit_tilt: false        # fit the tilt too (second order): off, rendered VL53L4CD frames (1 mm range steps) gave false tilts of 1-3 deg
