@@ -829,7 +829,9 @@ def build_page(R: dict, figdir: Path, pre: str, mode: str, command: str, commit:
                  f"{c['trajectory']['spacing_m']} m between frames, seeds {list(R['course'].sw.seeds)} on the study-like "
                  f"course. Its figures have few samples; `make replication` gives the full page.", ""]
     head += [f"Made by `{command}` (`make replication` runs the full one) from commit `{commit}`, {when}, in "
-             f"{elapsed_s / 60:.1f} min with {workers} worker(s), load average {load:.1f} at the end. The study is "
+             f"{elapsed_s / 60:.1f} min with {workers} worker(s), load average {load:.1f} at the end; "
+             f"{sum(r.n_rendered for r in R.values())} of {sum(len(r.points) for r in R.values())} sweep points rendered in "
+             "this run, the others taken from the render cache (keyed by each point's resolved config). The study is "
              "`../shared/reference/` (V-REP, Algorithm 1: laser-dot ring + camera + OpenCV Hough; Algorithm 2: a ring of "
              "1D LIDARs). Every pipescan figure below comes from the sweeps `examples/study_replication_*.yaml` "
              "(tables `table.parquet` under `out/replication/`); the study's are quoted with their section.", ""]
