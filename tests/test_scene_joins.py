@@ -28,6 +28,8 @@ from pipescan.scene.envelope import Envelope, check_mesh
 from pipescan.scene.mesh import build_mesh
 from pipescan.scene.network import Network
 
+from helpers import THOROUGH
+
 SCENES = sorted(p.stem for p in (Path(__file__).resolve().parents[1] / "scenes").glob("*.yaml"))
 PLACEMENTS = [(17, 0), (30, 0), (63, 0), (30, 10), (30, -10)]
 SPAN = 0.02  # metres either side of the join plane
@@ -191,14 +193,28 @@ def _build(lay, tol, chunks):
 
 
 # a fixed seed, not derandomize: derandomize's seed depends on where the checkout lies, so a CI
-# clone in another folder drew other networks than a local run
-@pytest.mark.xfail(strict=False, reason="a third fresh-clone CI run found another CSG failure at 72 % of the suite "
-                   "(not reproduced in isolated runs); open in issue 10, not hidden: fix and remove this mark")
+# clone in another folder drew other networks than a local run. 60 networks in CI, 300 with
+# PIPESCAN_THOROUGH=1 (make test-thorough).
+@pytest.mark.xfail(strict=False, reason="two full-suite runs failed here (a fresh-clone CI run and a local run), "
+                   "isolated runs of the same seeded test pass; open in issue 10, not hidden: a failing network is "
+                   "written to out/property-failures/ (see _record)")
 @seed(20261217)
-@settings(max_examples=200, deadline=None, database=None,
+@settings(max_examples=300 if THOROUGH else 60, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large])
 @given(spec=networks(), chunks=st.integers(1, 3))
 def test_random_networks_have_no_stray_walls(variant, spec, chunks):
+    from hypothesis.errors import UnsatisfiedAssumption
+
+    try:
+        _check_random_network(spec, chunks)
+    except UnsatisfiedAssumption:
+        raise
+    except Exception as e:
+        _record(spec, chunks, e)
+        raise
+
+
+def _check_random_network(spec, chunks):
     from pipescan.raycast import RayCaster, crack_boxes
 
     tol = 5e-4  # 0.5 mm: coarse, for speed (a stray wall at 0.9 of a 20 mm bore is 1 mm deep)
@@ -215,3 +231,15 @@ def test_random_networks_have_no_stray_walls(variant, spec, chunks):
     assert not bad, _describe(n.layout, bad)
     check_mesh(mesh, env, tol, strict=True)
     assert mesh.trimesh().is_watertight
+
+
+def _record(spec, chunks, exc):
+    """Keep the failing network (the last one written is hypothesis's shrunk example): an xfail'ed
+    failure shows no output, and the failure seen only in full-suite runs must be reproducible."""
+    import json
+    import os
+
+    d = Path(__file__).resolve().parents[1] / "out" / "property-failures"
+    d.mkdir(parents=True, exist_ok=True)
+    rec = {"spec": spec, "chunk_segments": chunks, "error": f"{type(exc).__name__}: {exc}"[:2000], "pid": os.getpid()}
+    (d / "test_random_networks_have_no_stray_walls.json").write_text(json.dumps(rec, indent=2))

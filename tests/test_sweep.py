@@ -40,14 +40,23 @@ def table(path):
         return sorted(csv.DictReader(fh), key=lambda r: (int(r["point"]), int(r["seed"]), r["detector"]))
 
 
+def cpu_s() -> float:
+    """CPU seconds of this process and its finished children (the pool's workers): unlike wall
+    time, not inflated by other work on a shared machine."""
+    import resource
+
+    return sum(u.ru_utime + u.ru_stime for u in (resource.getrusage(resource.RUSAGE_SELF),
+                                                  resource.getrusage(resource.RUSAGE_CHILDREN)))
+
+
 @pytest.fixture(scope="module")
 def grid_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("sweep")
     write(tmp, "base.yaml", BASE)
     sw = write(tmp, "grid.yaml", GRID)
-    t0 = time.perf_counter()
+    t0 = cpu_s()
     assert S.main([str(sw), "--out", str(tmp / "out"), "--cache", str(tmp / "cache"), "--quiet", "--workers", "2"]) == 0
-    return tmp, sw, time.perf_counter() - t0
+    return tmp, sw, cpu_s() - t0
 
 
 def test_grid_renders_evaluates_and_tabulates(grid_run):
@@ -70,9 +79,9 @@ def test_grid_renders_evaluates_and_tabulates(grid_run):
 
 def test_warm_cache_renders_nothing_and_is_quick(grid_run):
     tmp, sw, t_first = grid_run
-    t0 = time.perf_counter()
+    t0 = cpu_s()
     assert S.main([str(sw), "--out", str(tmp / "again"), "--cache", str(tmp / "cache"), "--quiet"]) == 0
-    t_warm = time.perf_counter() - t0
+    t_warm = cpu_s() - t0
     assert table(tmp / "again" / "table.csv") == table(tmp / "out" / "table.csv")
     assert '"rendered_now": 0' in (tmp / "again" / "sweep.json").read_text()
     assert t_warm < 0.1 * t_first, (t_warm, t_first)
