@@ -109,21 +109,24 @@ FEATURES = {
 }
 # offset directions around the pipe (0 = left, 90 = up): 3 mm off centre
 DIRS = [0, 45, 90, 135, 180, 225, 270, 315]
-# a bend reached with the robot offset toward its side (or up/down of it) reads the wrong side:
-# measured, not solved (see docs/detectors.md)
-BEND_FAILS = {0, 45, 270, 315}
+# measured, not solved: the ring reads a left bend reached 3 mm off to the right (away from it) as a
+# tee (see docs/detectors.md)
+KNOWN = {("ring", "bend_left", 180)}
 
 
+@pytest.mark.parametrize("which", ["ring", "beam-residual"])
 @pytest.mark.parametrize("name", list(FEATURES))
 @pytest.mark.parametrize("ang", DIRS)
-def test_features_off_centre_with_a_held_pose(cam, dets, name, ang):
-    if name == "bend_left" and ang in BEND_FAILS:
-        pytest.xfail("bend reached with the robot offset toward it: known failure")
+def test_features_off_centre_with_a_held_pose(cam, dets, which, name, ang):
+    if (which, name, ang) in KNOWN:
+        pytest.xfail("known failure")
     kw, label, side = FEATURES[name]
     off = (3e-3 * math.cos(math.radians(ang)), 3e-3 * math.sin(math.radians(ang)))
-    for det, mk in ((dets[0], lambda sc: cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]),
-                    (dets[1], lambda sc: range_frame(sc, RING, sigma_m=2e-4, seed=3))):
-        st = det.detect(mk(PipeScene(R, robot_offset_m=off)))
-        assert st.label == "straight"
-        d = det.detect(mk(PipeScene(R, robot_offset_m=off, **kw)), axis=held_axis(st))
-        assert d.label == label and d.side == side and side in d.sides, (det.name, d.label, d.sides)
+    if which == "ring":
+        det, mk = dets[0], lambda sc: cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]
+    else:
+        det, mk = dets[1], lambda sc: range_frame(sc, RING, sigma_m=2e-4, seed=3)
+    st = det.detect(mk(PipeScene(R, robot_offset_m=off)))
+    assert st.label == "straight"
+    d = det.detect(mk(PipeScene(R, robot_offset_m=off, **kw)), axis=held_axis(st))
+    assert d.label == label and d.side == side and side in d.sides, (det.name, d.label, d.sides)

@@ -729,6 +729,9 @@ def _pose_result(x, tilt_sigma, model, Q, iv, n, phi, gate, cfg) -> dict:
                tilt_deg=(float(np.rad2deg(tilt[0])), float(np.rad2deg(tilt[1]))), tilt_sigma_deg=tilt_sigma,
                residual_mm=res, inliers=inliers, n_inliers=ni,
                rms_mm=float(np.sqrt(np.mean(r[inl] ** 2)) * 1e3) if ni else float("nan"))
+    if model == "held":  # a held axis is not a fit: a feature may take most beams off it
+        out["ok"] = True
+        return out
     # guards
     if ni < max(5, cfg.pose_min_inlier_frac * n):
         out["reason"] = f"{ni} of {n} beams on the fitted bore"
