@@ -14,7 +14,8 @@ import yaml
 
 from pipescan import sweep as S
 
-pytestmark = pytest.mark.slow
+# one xdist worker runs them all: the module-scoped grid run is shared, and Ray starts once
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("sweep")]
 
 BASE = {
     "network": "tee_right",
