@@ -303,7 +303,14 @@ def test_batch_equals_single_frames_and_no_recompilation(S):
         assert np.array_equal(
             one.table["range_m"], batch[k].table["range_m"], equal_nan=True
         )
-    # steady state: new poses and seeds replay cached kernels, nothing is compiled again
+    # steady state: new poses and seeds replay cached kernels, nothing is compiled again. One
+    # warm-up call of the loop's own kind first: run alone, after other tests (xdist), this test
+    # must not depend on kernels that earlier tests happened to compile.
+    T = np.eye(4)
+    T[0, 3] = 0.097
+    sim(T, 99)
+    dr.eval()
+    dr.sync_thread()
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     dr.kernel_history()
     for k in range(5):
