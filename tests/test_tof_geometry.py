@@ -133,16 +133,14 @@ def test_seeds_reproducible_and_distinct(S):
     ring = RingHead(count=16)
     sim = ToFSimulator(sc, ring, load_preset("vl53l4cd"))
     a, b, c = sim(np.eye(4), 7), sim(np.eye(4), 7), sim(np.eye(4), 8)
-    # The mean histograms agree to float32 summation order: Dr.Jit's parallel atomic adds may sum a
-    # bin in another order between two launches (~2e-8 relative). A Poisson draw at such a bin can
-    # then differ and shift the rest of the frame's numpy stream (seen once in a fresh-clone CI run),
-    # so the counts are compared statistically; bit-exact counts would need integer deposits.
-    ma, mb = (sim.tracer.trace(np.eye(4), 7)["hist"] for _ in range(2))
-    assert np.allclose(ma, mb, rtol=1e-6, atol=0.0)
-    ha, hb = a.meta["histogram"], b.meta["histogram"]
-    assert np.array_equal(ha, hb) or np.all(np.abs(ha - hb) <= 5 * np.sqrt(np.maximum(ha, hb)) + 1)
-    ok = (a.table["status"] == "valid") & (b.table["status"] == "valid")
-    assert ok.sum() >= 0.9 * len(ok) and np.allclose(a.table["range_m"][ok], b.table["range_m"][ok], atol=0.005)
+    # Bit-exact: the deposits are summed in float64 (returns.py), so the parallel atomics' order
+    # does not reach the float32 means or the Poisson draws. Repeated launches, to give a
+    # summation-order difference the chance to show (float32 sums differed once in ~40 suites).
+    ma = sim.tracer.trace(np.eye(4), 7)["hist"]
+    for _ in range(6):
+        assert np.array_equal(ma, sim.tracer.trace(np.eye(4), 7)["hist"])
+    assert np.array_equal(a.meta["histogram"], b.meta["histogram"])
+    assert np.array_equal(a.table["range_m"], b.table["range_m"], equal_nan=True)
     assert not np.array_equal(a.meta["histogram"], c.meta["histogram"])
     # the same seed through the one-shot function and a SeedSequence child
     d = simulate_frame(sc, ring, np.eye(4), "vl53l4cd", seed=7)

@@ -26,7 +26,8 @@ interreflection first (the wall-to-wall paths that matter in a metal pipe), and 
 Optical path length ``L = |o - x_1| + ... + |x_k - rx|`` goes into the sensor's histogram at range
 coordinate ``L / 2`` (bin ``i`` covers ``start_m + [i, i+1) c T / 2``). Each path's power is
 deposited cloud-in-cell onto ``F = 4`` fine nodes per bin (two atomic adds per path, which keeps
-the centroid exact), and the fine nodes are mapped to bins by one small matrix: the Gaussian
+the centroid exact; accumulated in float64 so that the atomics' summation order does not reach
+the float32 histogram, and a seed gives the same counts on every launch), and the fine nodes are mapped to bins by one small matrix: the Gaussian
 pulse (temporal FWHM from the preset) integrated over each bin with ``erf`` differences. With
 ``wrap`` the bin index folds modulo ``n_bins`` (a periodic pulse train) and those paths are also
 recorded in an ``alias`` histogram, the firmware's stand-in for ST's dual-period check.
@@ -254,8 +255,12 @@ class ReturnTracer:
         is_centre = g["idx"] >= first_c
         centre_idx = g["frame"] * nc + (g["idx"] - first_c)
         n_fine = n_frames * self.n_beams * self.NE
-        fine = dr.zeros(mi.Float, n_fine)
-        alias = dr.zeros(mi.Float, n_fine if self.wrap else 1)
+        # float64 accumulators: the parallel atomic adds sum a node in any order, and in float32
+        # two launches of one frame differed in the last bit, enough to change a Poisson draw
+        # downstream. Summed in float64 and read back as float32, the order's ~1e-16 error
+        # changes a node only if it straddles a float32 rounding step (~2e-9 per node).
+        fine = dr.zeros(mi.Float64, n_fine)
+        alias = dr.zeros(mi.Float64, n_fine if self.wrap else 1)
         touched = dr.zeros(mi.UInt32, n_frames * self.n_beams)  # rows with any deposit
         lit = mi.Bool(False)  # this path deposited light at some vertex
         seed = dr.gather(mi.UInt32, seed, g["frame"])
@@ -361,10 +366,11 @@ class ReturnTracer:
             else:
                 ok = active & (j >= 0) & (j < NE)
             idx = beam * NE + mi.UInt32(mi.Int32(j))
+            dep = mi.Float64(power * wgt)
             dr.scatter_reduce(
                 dr.ReduceOp.Add,
                 fine,
-                power * wgt,
+                dep,
                 idx,
                 active=ok,
                 mode=self.reduce_mode,
@@ -373,7 +379,7 @@ class ReturnTracer:
                 dr.scatter_reduce(
                     dr.ReduceOp.Add,
                     alias,
-                    power * wgt,
+                    dep,
                     idx,
                     active=ok & is_alias,
                     mode=self.reduce_mode,
