@@ -145,6 +145,31 @@ def test_mesh_check_sees_a_planted_stray_wall():
         check_mesh(planted, Envelope(n.layout), 1e-4)
 
 
+def test_coupling_sleeve_across_a_tight_elbow_is_not_cut():
+    """The network the property test found (seen only in some runs): a 309 mm coupling's sleeve,
+    4 mm long, beside a 21 deg elbow of bend radius 161.7 mm. On the elbow's inside, 3.2 mm from
+    its centre line, the straight sleeve sweeps atan(4 / 3.2) = 51 deg of the bend, past the
+    elbow's end plane, so a CSG chunk cut there left the weld open (7 open edges)."""
+    spec = {"name": "random", "bore_mm": 300, "wall_mm": 4, "material": "mill_scale_steel",
+            "start": {"heading_deg": 0.0, "pitch_deg": 0.0, "position_mm": [0, 0, 343]},
+            "segments": [{"kind": "coupling", "bore_mm": 309, "length_mm": 12},
+                         {"kind": "elbow", "angle_deg": 21, "turn": "left", "bend_radius_mm": 161.7},
+                         {"kind": "straight", "length_mm": 5}, {"kind": "closed_end"}]}
+    from pipescan.scene.mesh import chunk_boundaries
+
+    n = Network.from_dict(spec, chord_tol_m=5e-4)
+    assert chunk_boundaries(n.layout, 1) == []
+    for chunks in (1, 2):
+        mesh = _build(n.layout, 5e-4, chunks)
+        F = mesh.faces
+        e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+        _, counts = np.unique(e, axis=0, return_counts=True)
+        assert np.all(counts == 2), f"{int(np.sum(counts != 2))} open or shared edges"
+    # a wide elbow beside the same coupling may still be cut after it
+    spec["segments"][1] = {"kind": "elbow", "angle_deg": 60, "turn": "left", "bend_radius_mm": 400}
+    assert chunk_boundaries(Network.from_dict(spec, chord_tol_m=5e-4).layout, 1) == [1]
+
+
 # --- property-based: random valid networks -------------------------------------------------
 
 
@@ -194,10 +219,9 @@ def _build(lay, tol, chunks):
 
 # a fixed seed, not derandomize: derandomize's seed depends on where the checkout lies, so a CI
 # clone in another folder drew other networks than a local run. 60 networks in CI, 300 with
-# PIPESCAN_THOROUGH=1 (make test-thorough).
-@pytest.mark.xfail(strict=False, reason="two full-suite runs failed here (a fresh-clone CI run and a local run), "
-                   "isolated runs of the same seeded test pass; open in issue 10, not hidden: a failing network is "
-                   "written to out/property-failures/ (see _record)")
+# PIPESCAN_THOROUGH=1 (make test-thorough). It failed in some runs (hypothesis's example sequence
+# differed between contexts) on a coupling's sleeve crossing a tight elbow's end plane at a CSG
+# chunk cut: fixed in mesh.chunk_boundaries, pinned by the test above.
 @seed(20261217)
 @settings(max_examples=300 if THOROUGH else 60, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large])

@@ -294,12 +294,22 @@ def chunk_boundaries(lay: Layout, every: int = CHUNK_SEGMENTS) -> list:
     cuts, last = [], -1
 
     def clear_of_couplings(i):
-        # A coupling's outer tube reaches a wall thickness into its neighbours: keep it off the cut.
+        # A coupling's outer tube reaches a wall thickness w into its neighbours, straight along
+        # the join's tangent: keep it off the cut. Along the path that needs the neighbour longer
+        # than the reach; on the inside of an elbow (radius rb - r_out from the bend's centre line)
+        # the straight sleeve sweeps atan(w / (rb - r_out)) of the bend, so the elbow's angle must
+        # exceed that too (a fresh-clone CI run found a 21 deg elbow of rb 162 mm beside a 309 mm
+        # coupling: the sleeve crossed the elbow's end plane and the cut left the weld open).
         for c, nb in ((i - 1, i), (i + 2, i + 1)):
             if 0 <= c < len(segs) and segs[c].kind == "coupling":
                 a, b = lay.seg_ranges[nb]
-                if b - a <= 2 * segs[c].wall_m + 1e-6:
+                w = segs[c].wall_m
+                if b - a <= 2 * w + 1e-6:
                     return False
+                if segs[nb].kind == "elbow":
+                    inner = segs[nb].params["bend_radius"] - (segs[c].params["bore"] / 2 + w)
+                    if inner <= 0 or math.atan2(2 * w, inner) >= segs[nb].params["angle"]:
+                        return False
         return True
 
     for i in range(len(segs) - 1):
