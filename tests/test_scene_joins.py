@@ -170,6 +170,29 @@ def test_coupling_sleeve_across_a_tight_elbow_is_not_cut():
     assert chunk_boundaries(Network.from_dict(spec, chord_tol_m=5e-4).layout, 1) == [1]
 
 
+@pytest.mark.parametrize("heading,pitch", [(75.09763896484982, 20.0), (3.2398163747756223, 20.0), (0.0, 0.0), (200.0, -30.0)])
+def test_half_turn_elbow_end_is_inside_its_envelope(heading, pitch):
+    """A 180 deg elbow's end plane is where arctan2 wraps (+-pi): found by the property test (seed 2)
+    as bore faces 'off the envelope' in some placements. Points across the end plane must have
+    the analytic depth, and the mesh must pass the strict check."""
+    spec = {"name": "random", "bore_mm": 180, "wall_mm": 8, "material": "mill_scale_steel",
+            "start": {"heading_deg": heading, "pitch_deg": pitch, "position_mm": [416, -92, -277]},
+            "segments": [{"kind": "reducer", "to_bore_mm": 114, "length_mm": 133.0},
+                         {"kind": "elbow", "angle_deg": 180, "turn": "right", "bend_radius_mm": 210.6},
+                         {"kind": "closed_end"}]}
+    n = Network.from_dict(spec, chord_tol_m=5e-4)
+    env = Envelope(n.layout)
+    for chunks in (1, 2):
+        check_mesh(_build(n.layout, 5e-4, chunks), env, 5e-4, strict=True)
+    # open past the elbow: just before its end plane only the elbow's own envelope holds a point
+    spec["segments"][2] = {"kind": "straight", "length_mm": 50}
+    n = Network.from_dict(spec, chord_tol_m=5e-4)
+    fr = n.layout.seg_end_frames[1]
+    r = np.linspace(-0.05, 0.05, 11)
+    P = fr.o + r[:, None] * fr.l - 1e-7 * fr.t
+    assert np.allclose(Envelope(n.layout).depth(P), 0.057 - np.abs(r), atol=1e-6)
+
+
 # --- property-based: random valid networks -------------------------------------------------
 
 

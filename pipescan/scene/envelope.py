@@ -130,7 +130,12 @@ class _Tube:
         if self.bend:
             rel = P - self.c
             x, y, z = rel @ (-self.n), rel @ self.t, rel @ self.b
-            a = np.arctan2(y, x)
+            # the angle around the bend, measured from the arc's middle: arctan2 wraps at +-pi,
+            # which for a 180-degree elbow is its end plane (rounding put end points at -pi,
+            # outside the extent, in some placements); from the middle the wrap lies opposite it
+            mid = 0.5 * self.angle
+            cm, sm = math.cos(mid), math.sin(mid)
+            a = mid + np.arctan2(y * cm - x * sm, x * cm + y * sm)
             ok = (a >= -_EXTENT_SLACK) & (a <= self.angle + _EXTENT_SLACK)
             ac = np.clip(a, 0, self.angle)
             q = self.c + self.rb * (np.cos(ac)[:, None] * (-self.n) + np.sin(ac)[:, None] * self.t)
