@@ -301,12 +301,17 @@ def test_batch_equals_single_frames_and_no_recompilation(S):
         assert np.array_equal(
             one.table["range_m"], batch[k].table["range_m"], equal_nan=True
         )
-    # steady state: new poses and seeds replay cached kernels, nothing is compiled again. One
-    # warm-up call of the loop's own kind first: run alone, after other tests (xdist), this test
-    # must not depend on kernels that earlier tests happened to compile.
-    T = np.eye(4)
-    T[0, 3] = 0.097
-    sim(T, 99)
+    # steady state: new poses and seeds replay cached kernels, nothing is compiled again. A first
+    # pass of the loop's own kind, and the garbage of earlier tests collected, first: under xdist
+    # this test runs after other tests, and a kernel compiled once for something else (or for the
+    # first call of this kind) must not count; a kernel compiled per pose shows in the second pass.
+    import gc
+
+    for k in range(3):
+        T = np.eye(4)
+        T[0, 3] = 0.05 + 0.003 * k
+        sim(T, 90 + k)
+    gc.collect()
     dr.eval()
     dr.sync_thread()
     dr.set_flag(dr.JitFlag.KernelHistory, True)
@@ -318,7 +323,8 @@ def test_batch_equals_single_frames_and_no_recompilation(S):
     hist = dr.kernel_history()
     dr.set_flag(dr.JitFlag.KernelHistory, False)
     jit = [h for h in hist if h.get("type") == dr.KernelType.JIT]
-    assert jit and all(h.get("cache_hit", True) for h in jit)
+    missed = [{k: h.get(k) for k in ("hash", "size", "operation_count", "cache_disk")} for h in jit if not h.get("cache_hit", True)]
+    assert jit and not missed, f"{len(missed)} of {len(jit)} kernels compiled in steady state: {missed}"
 
 
 def _same_frame(a, b):
