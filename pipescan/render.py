@@ -352,14 +352,18 @@ def prepare(cfg: dict) -> RunSetup:
 def source_revision() -> dict | None:
     """The git commit of the pipescan source tree and whether it had local changes, when the
     package runs from a git checkout (an editable install); None otherwise."""
+    import os
     import subprocess
 
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
                               text=True, timeout=10, check=True).stdout.strip()
+        # GIT_OPTIONAL_LOCKS=0: status only reads, never takes the checkout's index.lock (parallel
+        # renders, or one killed mid-call, left a stale lock that blocked the user's next commit)
         dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+                               capture_output=True, text=True, timeout=10, check=True,
+                               env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"}).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return {"commit": head, "modified": bool(dirty)}
