@@ -635,10 +635,8 @@ def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False
 def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress) -> dict:
     from .io import WriteQueue
 
-    with WriteQueue() as writes:
-        stats = _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes)
-        writes.drain()
-    return stats
+    with WriteQueue() as writes:  # leaving it waits for every write and raises the first failed one
+        return _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes)
 
 
 def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes) -> dict:
