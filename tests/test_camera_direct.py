@@ -19,6 +19,8 @@ from pipescan.camera.optics import CameraConfig, pixel_solid_angle
 from pipescan.camera.render import DotRingRenderer, cylinder_pipe, diffuse_bsdf, plane_wall, steel_blend_bsdf
 from pipescan.ringhead import RingHead
 
+from helpers import no_registry_churn
+
 pytestmark = pytest.mark.usefixtures("variant")
 
 RHO = 0.5
@@ -169,15 +171,22 @@ def test_split_image_mean_matches_ptracer(pipe):
 def test_split_renders_compile_once():
     """Frames reuse every kernel across seeds and poses (numpy inputs go through aligned copies: Dr.Jit
     compiled a new kernel whenever a numpy buffer's alignment changed, i.e. most frames). The direct
-    kernel compiles once more in the second or third frame (seen with an empty kernel cache; cause
-    open), so after two warm-up frames three frames may compile at most one kernel in all."""
-    rs = DotRingRenderer({"pipe": cylinder_pipe(0.05, bsdf=steel_blend_bsdf())}, RingHead(count=8), LaserConfig(),
-                         CameraConfig(width=64, height=48, fov_x_deg=90.0), estimator="split", track_kernels=True)
-    T = np.eye(4)
-    compiled = []
-    for k in range(5):
-        T[:3, 3] = [0.01 * k, 0.0, 0.0]
-        rs.render(T, seed=k + 1)
-        compiled.append(rs.stats["kernels_compiled"])
-        assert rs.stats["kernels"] > 0
-    assert sum(compiled[2:]) <= 1, compiled
+    kernel compiles once more in the first frame whose inputs were all made by an earlier frame
+    (frame 1 at a fixed pose, frame 2 here): its IR differs from frame 0's only in the order of its
+    statements, because Dr.Jit emits them in variable-creation order and frame 0 created some inputs
+    lazily. Equivalent kernels, one extra compile per process; none after that."""
+    with no_registry_churn():
+        rs = DotRingRenderer({"pipe": cylinder_pipe(0.05, bsdf=steel_blend_bsdf())}, RingHead(count=8), LaserConfig(),
+                             CameraConfig(width=64, height=48, fov_x_deg=90.0), estimator="split", track_kernels=True)
+        T = np.eye(4)
+        compiled, hashes = [], []
+        for k in range(6):
+            T[:3, 3] = [0.01 * k, 0.0, 0.0]
+            rs.render(T, seed=k + 1)
+            compiled.append(rs.stats["kernels_compiled"])
+            hashes.append(set(rs.stats["kernel_hashes"]))
+            assert rs.stats["kernels"] > 0
+    assert compiled[1] == 0 and compiled[2] <= 1 and compiled[3:] == [0, 0, 0], compiled
+    # steady from frame 2 on, by kernel hash (a warm disk cache hides new kernels from the count)
+    assert all(h == hashes[2] for h in hashes[3:]), hashes
+    assert len(hashes[2] - hashes[0]) <= 1, "more than the one re-ordered kernel changed"

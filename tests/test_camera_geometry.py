@@ -15,6 +15,8 @@ from pipescan.camera.render import (
 )
 from pipescan.ringhead import RingHead
 
+from helpers import no_registry_churn
+
 pytestmark = pytest.mark.usefixtures("variant")
 
 
@@ -141,9 +143,15 @@ def test_meta_has_calibration():
 
 
 def test_no_kernel_compilation_after_first_frame():
-    r = _pipe_renderer(track_kernels=True)
-    compiled = []
-    for k in range(4):
-        r.render(_pose(x=0.01 * k, roll_deg=3.0 * k), seed=k)
-        compiled.append(r.stats["kernels_compiled"])
-    assert compiled[1:] == [0, 0, 0], compiled
+    # no_registry_churn: the one failure of this test in fresh-clone CI ([0, 0, 1, 0]) was an
+    # earlier test's Mitsuba object freed by the garbage collector mid-loop (see the helper)
+    with no_registry_churn():
+        r = _pipe_renderer(track_kernels=True)
+        compiled, hashes = [], []
+        for k in range(6):
+            r.render(_pose(x=0.01 * k, roll_deg=3.0 * k), seed=k)
+            compiled.append(r.stats["kernels_compiled"])
+            hashes.append(r.stats["kernel_hashes"])
+    assert compiled[1:] == [0] * 5, compiled
+    # the same kernels every frame (a warm disk cache would hide a new kernel from the compile count)
+    assert len(hashes[0]) >= 1 and all(h == hashes[0] for h in hashes), hashes

@@ -102,7 +102,7 @@ class DotRingRenderer:
     scene, params
         The Mitsuba scene and its ``mi.traverse`` map, reduced to the ``to_world`` keys.
     stats : dict
-        The last frame's timings (s) and, with ``track_kernels``, ``kernels`` / ``kernels_compiled``.
+        The last frame's timings (s) and, with ``track_kernels``, ``kernels`` / ``kernels_compiled`` / ``kernel_hashes``.
     """
 
     def __init__(self, shapes: dict, ring: RingHead, laser: L.LaserConfig | None = None,
@@ -267,6 +267,8 @@ class DotRingRenderer:
             jit = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
             self.stats["kernels"] = len(jit)
             self.stats["kernels_compiled"] = sum(1 for k in jit if not k.get("cache_hit", 0))
+            # the hashes say whether a frame ran the same kernels as the last, whatever the disk cache held
+            self.stats["kernel_hashes"] = tuple(str(k["hash"]) for k in jit)
             dr.set_flag(dr.JitFlag.KernelHistory, False)
         rad = O.apply_distortion(rad, self.geom)
         if rad.ndim == 2:
