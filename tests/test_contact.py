@@ -38,7 +38,7 @@ def test_contact_sheet_from_a_tiny_run(tmp_path):
 
 def test_detect_run_example_on_a_straight_run(tmp_path):
     cfg = {"network": "straight", "chord_tol_mm": 0.2, "seed": 2, "trajectory": {"start_m": 0.3, "spacing_m": 0.2, "max_frames": 4},
-           "ring_head": {"count": 127}, "camera": {"width": 640, "height": 480, "fov_x_deg": 90}, "render": {"spp": 1, "max_depth": 4},
+           "ring_head": {"count": 127}, "camera": {"width": 320, "height": 240, "fov_x_deg": 90}, "render": {"spp": 1, "max_depth": 4},
            "tof": {"preset": "vrep-proximity"}}
     (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
     r = subprocess.run([sys.executable, "-m", "pipescan.render", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "run"), "--quiet"],

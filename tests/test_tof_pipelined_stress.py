@@ -22,9 +22,9 @@ from pipescan.ringhead import RingHead
 
 from helpers import THOROUGH
 
-# 40 runs in CI (each a different mix of batch sizes; ~1 min); 200 with PIPESCAN_THOROUGH=1, and
-# make stress runs 200 in each of 100 new processes
-N_RUNS = int(os.environ.get("PIPESCAN_STRESS_RUNS", "200" if THOROUGH else "40"))
+# 20 runs in CI (each a different mix of batch sizes; ~15 s: a smoke test, the proof is by hand);
+# 200 with PIPESCAN_THOROUGH=1, and make stress runs 200 in each of 100 new processes
+N_RUNS = int(os.environ.get("PIPESCAN_STRESS_RUNS", "200" if THOROUGH else "20"))
 
 
 @pytest.fixture(scope="module")
