@@ -153,3 +153,32 @@ def test_a_held_pose_keeps_its_bore_through_a_rendered_elbow(tmp_path):
     assert held and not any(f["label"] == "t_junction" for f in held), [(f["s_m"], f["label"], f["sides"]) for f in bend]
     named = [f for f in bend if f["label"] == "bend_left"]
     assert len(named) >= 2 and all(f["sides"] == ["left"] for f in named)
+
+
+@pytest.mark.parametrize("ang", [0, 90, 180, 270])
+def test_fusion_holds_each_sensors_pose(cam, ring, beam, ang):
+    """``fusion`` through a pose hold: the camera's and the ToF ring's poses are held each on its own
+    and the held detections fused. Off centre, a right tee then reads a right tee from both."""
+    from pipescan.detect.fusion import fuse
+
+    fus = make_detector("fusion")
+    fus.camera, fus.lidar = ring, beam  # the calibrated sub-detectors of the fixtures
+    assert not holds_pose(fus) and PoseHold(fus).enabled
+    make_cam = lambda sc: cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]
+    make_tof = lambda sc: range_frame(sc, RING, sigma_m=2e-4, seed=3)
+    off = _offset(ang)
+    scenes = [(PipeScene(R, robot_offset_m=off), 0.01 * k) for k in range(5)]
+    scenes += [(PipeScene(R, robot_offset_m=off, **TEE), s) for s in (0.05, 0.06)]
+    frames = [((make_cam(sc), make_tof(sc)), s) for sc, s in scenes]
+    hold, h_cam, h_tof = PoseHold(fus), PoseHold(ring), PoseHold(beam)
+    for (pair, s) in frames:
+        got = hold.detect(pair, s)
+        want = fuse(h_cam.detect(pair[0], s), h_tof.detect(pair[1], s), fus.config)
+        assert (got.label, got.sides, got.diameter_mm) == (want.label, want.sides, want.diameter_mm)
+    tee = [hold.detect(p, s) for p, s in frames[5:]]
+    if ang == 0:  # judged frame by frame, both sensors read the tee as a right bend
+        assert fus.detect(frames[5][0]).label == "bend_right"
+    assert all(d.label == "t_junction" and d.sides == ("right",) for d in tee), [(d.label, d.sides) for d in tee]
+    assert all(d.details["pose_held_from_s_m"] == pytest.approx(0.04) and d.details["pose_held_by"] for d in tee)
+    hold.reset()
+    assert all(p.axis is None for p in hold.parts.values())

@@ -8,6 +8,10 @@ disagreement gives the winner's share of the votes. The diameter comes from the 
 has one (it triangulates many points), the distance ahead from the ToF ring where it has one, the
 side and angle from the sensor with the larger vote for the winning label; a ``t_junction``'s
 sides are the union of the sensors that said so. ``details['agree']`` is the verification flag.
+
+Through a sequence, :class:`~pipescan.detect.pose_hold.PoseHold` holds each sensor's own pose
+(``parts()``): the camera's and the ToF ring's fitted axes are of different points of the head and
+need not agree, so each sub-detector is held on its own and the held detections are fused.
 """
 
 from __future__ import annotations
@@ -100,11 +104,22 @@ class FusionDetector(Detector):
         if lids:
             self.lidar.calibrate(lids)
 
-    def detect(self, frames) -> Detection:
+    def parts(self) -> dict:
+        """The sub-detectors by sensor (``camera``, ``lidar``): what a pose hold holds one by one."""
+        return {"camera": self.camera, "lidar": self.lidar}
+
+    def detect(self, frames, part_detect=None) -> Detection:
+        """Fuse the two sensors' detections. ``part_detect(sensor, frame)``, optional, detects one
+        sensor's frame instead of its sub-detector (a pose hold passes its held detectors)."""
         cam, lid = self._split(frames)
-        dc = self.camera.detect(cam) if cam is not None else None
-        dl = self.lidar.detect(lid) if lid is not None else None
+        run = part_detect or (lambda key, f: self.parts()[key].detect(f))
+        dc = run("camera", cam) if cam is not None else None
+        dl = run("lidar", lid) if lid is not None else None
         det = fuse(dc, dl, self.config)
+        held = {k: d.details["pose_held_from_s_m"] for k, d in (("camera", dc), ("lidar", dl))
+                if d is not None and "pose_held_from_s_m" in (d.details or {})}
+        if held:  # which sensor was judged against its held pose, and from where
+            det.details.update(pose_held_from_s_m=min(held.values()), pose_held_by=sorted(held))
         self.say(f"fusion: camera={details_label(dc)} lidar={details_label(dl)} -> {det.label}")
         return det
 

@@ -17,8 +17,9 @@ joint, not between two frames a few millimetres apart. So a sequence is judged l
    Other labels (a diameter change, a crack, an obstacle, unknown) stand as judged: an offset does
    not imitate them, and a reducer changes the bore the held pipe assumes.
 
-Only detectors whose ``detect`` takes ``axis`` (``ring``, ``beam-residual``) hold a pose; the
-others pass through unchanged. ``hold_m`` bounds how stale a pose may be: 1 m of path by default,
+Only detectors whose ``detect`` takes ``axis`` (``ring``, ``beam-residual``) hold a pose; a
+detector made of such parts (``fusion``: its ``parts()``) holds each part's pose on its own and
+combines the held detections; the others pass through unchanged. ``hold_m`` bounds how stale a pose may be: 1 m of path by default,
 longer than a tee or a 90 degree elbow of the study's sizes (about 0.3 m with the ring's look-ahead)
 and short enough that a pose from before a reducer or a long feature run is not used far beyond it.
 """
@@ -58,13 +59,22 @@ class PoseHold:
             raise ConfigError("PoseHold", "hold_m", hold_m, "a path length >= 0 in metres")
         self.detector, self.hold_m = detector, float(hold_m)
         self.enabled = holds_pose(detector)
+        # a detector of parts (fusion) holds each part's pose: its camera and ToF axes are its own
+        self.parts = None
+        if not self.enabled and callable(getattr(detector, "parts", None)):
+            self.parts = {k: PoseHold(d, hold_m) for k, d in detector.parts().items()}
+            self.enabled = any(p.enabled for p in self.parts.values())
         self.reset()
 
     def reset(self) -> None:
         """Forget the held pose (a new run)."""
         self.axis, self.axis_s_m = None, None
+        for p in (self.parts or {}).values():
+            p.reset()
 
     def detect(self, frame, s_m: float | None = None):
+        if self.parts is not None:
+            return self.detector.detect(frame, part_detect=lambda key, f: self.parts[key].detect(f, s_m))
         det = self.detector.detect(frame)
         if not self.enabled:
             return det
