@@ -7,6 +7,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from cli_helpers import call_main
 from pipescan.config import apply_overrides, load_config
 from pipescan.errors import ConfigError
 from pipescan.render import main, prepare
@@ -23,6 +24,16 @@ BASE = {
 }
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _pip_llvm():
+    """A ``backend.variant`` value makes prepare() import mitsuba; point Dr.Jit at the pip LLVM
+    first, as the CLI does, or every later LLVM kernel in this test process uses the system's
+    (see cli_helpers)."""
+    from pipescan.backend import ensure_llvm_path
+
+    ensure_llvm_path()
+
+
 def run_main(tmp_path, capsys, cfg=BASE, sets=(), text=None, raw=None):
     p = tmp_path / "cfg.yaml"
     if raw is not None:
@@ -32,8 +43,7 @@ def run_main(tmp_path, capsys, cfg=BASE, sets=(), text=None, raw=None):
     argv = [str(p), "--out", str(tmp_path / "out"), "--quiet"]
     for s in sets:
         argv += ["--set", s]
-    rc = main(argv)
-    err = capsys.readouterr().err
+    rc, _, err = call_main(main, argv, capsys)
     return rc, err
 
 

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
+from cli_helpers import render_main
+
 # ToF only, few beams, the exact ("ideal") model: fast frames.
 TINY = {
     "network": "straight",
@@ -25,8 +27,17 @@ TINY = {
 
 
 def cli(cfg_path, out, *extra, cwd=None, env=None):
+    """The real entry point, ``python -m pipescan.render``, in a subprocess."""
     args = [sys.executable, "-m", "pipescan.render", str(cfg_path), "--out", str(out), "--quiet", *extra]
     return subprocess.run(args, capture_output=True, text=True, timeout=300, cwd=cwd, env=env)
+
+
+def main_here(capsys, cfg_path, out, *extra):
+    """:func:`cli` in this process (``pipescan.render.main``): (exit code, stderr). The working folder
+    and HOME are the test's (monkeypatch); the tests that need a process of their own (two writers,
+    SIGKILL, umask, a terminal) run :func:`cli`."""
+    rc, _, err = render_main([cfg_path, "--out", out, "--quiet", *extra], capsys)
+    return rc, err
 
 
 def write_cfg(path, cfg=TINY):
@@ -38,18 +49,19 @@ def tree(d):
     return sorted(str(p.relative_to(d)) for p in d.rglob("*"))
 
 
-def test_overwrite_never_deletes_the_current_folder(tmp_path):
+def test_overwrite_never_deletes_the_current_folder(tmp_path, capsys, monkeypatch):
     cfg = write_cfg(tmp_path / "cfg.yaml")
     (tmp_path / "notes.txt").write_text("mine")
+    monkeypatch.chdir(tmp_path)
     for out in (".", str(tmp_path), ""):
-        r = cli("cfg.yaml", out, "--overwrite", cwd=tmp_path)
-        assert r.returncode == 2, r.stderr
-        assert "--out" in r.stderr and "Traceback" not in r.stderr
+        rc, err = main_here(capsys, "cfg.yaml", out, "--overwrite")  # an exception would fail the test
+        assert rc == 2, err
+        assert "--out" in err and "Traceback" not in err
     assert (tmp_path / "notes.txt").read_text() == "mine" and cfg.exists()
     assert tree(tmp_path) == ["cfg.yaml", "notes.txt"]
 
 
-def test_overwrite_refuses_protected_and_foreign_folders(tmp_path):
+def test_overwrite_refuses_protected_and_foreign_folders(tmp_path, capsys, monkeypatch):
     cfgdir = tmp_path / "proj" / "configs"
     cfgdir.mkdir(parents=True)
     cfg = write_cfg(cfgdir / "cfg.yaml")
@@ -59,45 +71,47 @@ def test_overwrite_refuses_protected_and_foreign_folders(tmp_path):
     home = tmp_path / "home"
     home.mkdir()
     (home / "manifest.json").write_text(json.dumps({"format": "pipescan-dataset"}))
-    env = dict(os.environ, HOME=str(home))
-    for out in (tmp_path / "proj", cfgdir, home):
-        r = cli(cfg, out, "--overwrite", cwd=tmp_path, env=env)
-        assert r.returncode == 2 and "--out" in r.stderr and "nothing was deleted" in r.stderr, r.stderr
+    monkeypatch.chdir(tmp_path)
+    with monkeypatch.context() as m:
+        m.setenv("HOME", str(home))
+        for out in (tmp_path / "proj", cfgdir, home):
+            rc, err = main_here(capsys, cfg, out, "--overwrite")
+            assert rc == 2 and "--out" in err and "nothing was deleted" in err, err
     assert (cfgdir / "manifest.json").exists() and (home / "manifest.json").exists()
     # A folder of someone else's files: refused, the files survive.
     foreign = tmp_path / "results"
     foreign.mkdir()
     (foreign / "thesis.tex").write_text("years of work")
-    r = cli(cfg, foreign, "--overwrite", cwd=tmp_path)
-    assert r.returncode == 2 and "pipescan dataset" in r.stderr
+    rc, err = main_here(capsys, cfg, foreign, "--overwrite")
+    assert rc == 2 and "pipescan dataset" in err
     assert tree(foreign) == ["thesis.tex"]
 
 
-def test_overwrite_replaces_a_dataset_only_after_the_config_validated(tmp_path):
+def test_overwrite_replaces_a_dataset_only_after_the_config_validated(tmp_path, capsys):
     cfg = write_cfg(tmp_path / "cfg.yaml")
     out = tmp_path / "run"
-    assert cli(cfg, out).returncode == 0
+    assert main_here(capsys, cfg, out)[0] == 0
     before = tree(out)
     assert {"manifest.json", "frames.parquet", "beams.parquet", "frames/frame_00003.json"} <= set(before)
-    r = cli(cfg, out, "--overwrite", "--set", "ring_head.count=x")  # a bad config: nothing deleted
-    assert r.returncode == 2 and "count" in r.stderr and tree(out) == before
-    r = cli(cfg, out, "--overwrite", "--set", "trajectory.max_frames=2")
-    assert r.returncode == 0, r.stderr
+    rc, err = main_here(capsys, cfg, out, "--overwrite", "--set", "ring_head.count=x")  # a bad config: nothing deleted
+    assert rc == 2 and "count" in err and tree(out) == before
+    rc, err = main_here(capsys, cfg, out, "--overwrite", "--set", "trajectory.max_frames=2")
+    assert rc == 0, err
     assert not (out / "frames" / "frame_00003.json").exists() and (out / "frames" / "frame_00001.json").exists()
     assert json.loads((out / "manifest.json").read_text())["expected_frames"] == 2
 
 
-def test_out_is_a_file_or_unwritable(tmp_path):
+def test_out_is_a_file_or_unwritable(tmp_path, capsys):
     cfg = write_cfg(tmp_path / "cfg.yaml")
     (tmp_path / "file").write_text("x")
-    r = cli(cfg, tmp_path / "file")
-    assert r.returncode == 2 and "is a file" in r.stderr and (tmp_path / "file").read_text() == "x"
+    rc, err = main_here(capsys, cfg, tmp_path / "file")
+    assert rc == 2 and "is a file" in err and (tmp_path / "file").read_text() == "x"
     if os.geteuid() != 0:  # root may write anywhere
         ro = tmp_path / "ro"
         ro.mkdir()
         ro.chmod(0o555)
-        r = cli(cfg, ro / "run")
-        assert r.returncode == 2 and "writable" in r.stderr and not (ro / "run").exists()
+        rc, err = main_here(capsys, cfg, ro / "run")
+        assert rc == 2 and "writable" in err and not (ro / "run").exists()
 
 
 def test_two_writers_started_together(tmp_path):
@@ -137,13 +151,14 @@ def _npz(p):
         return {k: d[k] for k in d.files}
 
 
-def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
-    n = 40
+def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path, capsys):
+    n = 24  # killed at a random frame in [2, n - 8]: 8 frames (~0.4 s) of margin before the run ends
     cfg = TINY | {"tof": {"preset": "vl53l4cd"},
                   "trajectory": {"start_m": 0.3, "spacing_m": 0.02, "max_frames": n}}
     cfgp = write_cfg(tmp_path / "cfg.yaml", cfg)
     ref, out = tmp_path / "ref", tmp_path / "killed"
-    assert cli(cfgp, ref).returncode == 0
+    rc, err = main_here(capsys, cfgp, ref)  # the reference, in this process: another process than the killed run's
+    assert rc == 0, err
     kill_at = random.Random().randint(2, n - 8)
     p = subprocess.Popen([sys.executable, "-m", "pipescan.render", str(cfgp), "--out", str(out), "--quiet"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -163,8 +178,8 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
         assert len(load_run(out)) == done
     # What a kill in the middle of a write leaves: a truncated temporary file, a frame without JSON.
     (out / "frames" / f".tof_{done:05d}.npz.k1lled.npz").write_bytes(b"PK\x03\x04trunc")
-    r = cli(cfgp, out, "--resume", "--set", "seed=6")  # another config: refused
-    assert r.returncode == 2 and "sha256" in r.stderr
+    rc, err = main_here(capsys, cfgp, out, "--resume", "--set", "seed=6")  # another config: refused
+    assert rc == 2 and "sha256" in err
     r = cli(cfgp, out, "--resume")  # the lock died with the killed process
     assert r.returncode == 0, r.stderr
     assert tree(out) == tree(ref)
@@ -190,10 +205,10 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path):
         assert len(load_run(out)) == n
 
 
-def test_mixed_dataset_is_refused_and_manifest_describes_the_run(tmp_path):
+def test_mixed_dataset_is_refused_and_manifest_describes_the_run(tmp_path, capsys):
     cfg = write_cfg(tmp_path / "cfg.yaml")
     out = tmp_path / "run"
-    assert cli(cfg, out).returncode == 0
+    assert main_here(capsys, cfg, out)[0] == 0
     m = json.loads((out / "manifest.json").read_text())
     assert m["format"] == "pipescan-dataset" and m["schema_version"] == 1 and m["status"] == "complete"
     assert m["seed"] == 5 and m["expected_frames"] == 4 and m["config"] == TINY
@@ -214,6 +229,7 @@ def test_mixed_dataset_is_refused_and_manifest_describes_the_run(tmp_path):
 
 
 def test_files_respect_the_umask(tmp_path):
+    # a process of its own: pipescan.io reads the process umask once
     cfg = write_cfg(tmp_path / "cfg.yaml")
     out = tmp_path / "run"
     r = subprocess.run(f"umask 027 && exec {sys.executable} -m pipescan.render {cfg} --out {out} --quiet",
@@ -255,14 +271,14 @@ def test_progress_bar_on_a_terminal_only(tmp_path):
     assert r.returncode == 0 and r.stderr == "" and r.stdout.startswith("rendered 4 frames")
 
 
-def test_overwrite_accepts_a_dataset_from_before_manifests(tmp_path):
+def test_overwrite_accepts_a_dataset_from_before_manifests(tmp_path, capsys):
     cfg = write_cfg(tmp_path / "cfg.yaml")
     old = tmp_path / "old"
     (old / "frames").mkdir(parents=True)
     (old / "frames" / "frame_00000.json").write_text("{}")
     (old / "run.json").write_text(json.dumps({"pipescan": "0.1.0", "config": {}, "seed": 1}))
-    r = cli(cfg, old, "--resume")  # no manifest: nothing to resume
-    assert r.returncode == 2 and "manifest" in r.stderr
-    r = cli(cfg, old, "--overwrite")
-    assert r.returncode == 0, r.stderr
+    rc, err = main_here(capsys, cfg, old, "--resume")  # no manifest: nothing to resume
+    assert rc == 2 and "manifest" in err
+    rc, err = main_here(capsys, cfg, old, "--overwrite")
+    assert rc == 0, err
     assert not (old / "run.json").exists() and json.loads((old / "manifest.json").read_text())["status"] == "complete"

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
+from cli_helpers import render_main
+
 SMALL = {
     "network": "study_course",
     "chord_tol_mm": 0.2,
@@ -30,9 +32,19 @@ def render(tmp_path, cfg, *sets, out="out"):
     return subprocess.run(args, capture_output=True, text=True, timeout=600)
 
 
+def render_here(tmp_path, capsys, cfg, *sets, out="out"):
+    """:func:`render` in this process (``pipescan.render.main``): (exit code, stdout, stderr)."""
+    p = tmp_path / "cfg.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    argv = [p, "--out", tmp_path / out, "--quiet"]
+    for s in sets:
+        argv += ["--set", s]
+    return render_main(argv, capsys)
+
+
 @pytest.mark.slow
-def test_render_writes_frames_metadata_and_is_reproducible(tmp_path):
-    r = render(tmp_path, SMALL)
+def test_render_writes_frames_metadata_and_is_reproducible(tmp_path, capsys):
+    r = render(tmp_path, SMALL)  # the real entry point, in its own process
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out"
     names = sorted(p.name for p in (out / "frames").iterdir())
@@ -59,10 +71,11 @@ def test_render_writes_frames_metadata_and_is_reproducible(tmp_path):
     ok = tof["status"] == "valid"
     assert ok.sum() > 20 and np.median(np.abs(tof["range_m"][ok] - 0.07)) < 0.007
 
-    r2 = render(tmp_path, SMALL, out="again")
-    assert r2.returncode == 0, r2.stderr
-    r3 = render(tmp_path, SMALL, "seed=4", out="other")
-    assert r3.returncode == 0, r3.stderr
+    # the same config again in another process (this one, through main()): the same frames
+    rc, _, err = render_here(tmp_path, capsys, SMALL, out="again")
+    assert rc == 0, err
+    rc, _, err = render_here(tmp_path, capsys, SMALL, "seed=4", out="other")
+    assert rc == 0, err
     import cv2
 
     from pipescan.io import read_exr
@@ -106,19 +119,21 @@ BAD = [
 
 
 @pytest.mark.parametrize("sets,field", BAD, ids=[b[1] + ":" + b[0][0] for b in BAD])
-def test_bad_config_exits_2_and_writes_nothing(tmp_path, sets, field):
-    r = render(tmp_path, SMALL, *sets)
-    assert r.returncode == 2, r.stderr
-    assert field in r.stderr
+def test_bad_config_exits_2_and_writes_nothing(tmp_path, capsys, sets, field):
+    # in process: main()'s return value is the exit code (test_no_sensory_system_is_an_error runs
+    # the real `python -m pipescan.render`)
+    rc, _, err = render_here(tmp_path, capsys, SMALL, *sets)
+    assert rc == 2, err
+    assert field in err
     assert not (tmp_path / "out").exists()
 
 
-def test_tof_only_run(tmp_path):
+def test_tof_only_run(tmp_path, capsys):
     cfg = {k: v for k, v in SMALL.items() if k not in ("camera", "render", "sensor")}
     cfg["tof"] = {"preset": "ideal"}
     cfg["chord_tol_mm"] = 0.01  # the default tessellation: range error <= 0.01 mm / sin(30°)
-    r = render(tmp_path, cfg)
-    assert r.returncode == 0, r.stderr
+    rc, _, err = render_here(tmp_path, capsys, cfg)
+    assert rc == 0, err
     names = sorted(p.name for p in (tmp_path / "out" / "frames").iterdir())
     assert names == ["frame_00000.json", "frame_00001.json", "tof_00000.npz", "tof_00001.npz"]
     t = np.load(tmp_path / "out" / "frames" / "tof_00000.npz")
@@ -127,29 +142,33 @@ def test_tof_only_run(tmp_path):
     assert set(t["hit_kind"]) == {"wall"}
 
 
-def test_orphan_camera_sections_and_existing_output_are_refused(tmp_path):
+def test_orphan_camera_sections_and_existing_output_are_refused(tmp_path, capsys):
     cfg = {k: v for k, v in SMALL.items() if k not in ("camera",)}
-    r = render(tmp_path, cfg)
-    assert r.returncode == 2 and "'render'" in r.stderr and not (tmp_path / "out").exists()
+    rc, _, err = render_here(tmp_path, capsys, cfg)
+    assert rc == 2 and "'render'" in err and not (tmp_path / "out").exists()
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "old.txt").write_text("an earlier run")
-    r = render(tmp_path, {k: v for k, v in SMALL.items() if k not in ("camera", "render", "sensor")})
-    assert r.returncode == 2 and "--out" in r.stderr
+    rc, _, err = render_here(tmp_path, capsys, {k: v for k, v in SMALL.items() if k not in ("camera", "render", "sensor")})
+    assert rc == 2 and "--out" in err
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["old.txt"]
 
 
 def test_no_sensory_system_is_an_error(tmp_path):
+    """The real entry point (``python -m pipescan.render`` in a subprocess): exit 2, the message on
+    stderr, no traceback, nothing written. The other refusals call main() in process."""
     cfg = {k: v for k, v in SMALL.items() if k not in ("camera", "tof", "render", "sensor")}
     r = render(tmp_path, cfg)
     assert r.returncode == 2 and "camera/tof" in r.stderr
+    assert r.stderr.startswith("error: invalid config") and "Traceback" not in r.stderr and r.stdout == ""
+    assert not (tmp_path / "out").exists()
 
 
-def test_tof_firing_schedule_from_the_command_line(tmp_path):
+def test_tof_firing_schedule_from_the_command_line(tmp_path, capsys):
     """A dotted override sets the ring's firing schedule; the frame metadata records it."""
     cfg = {k: v for k, v in SMALL.items() if k not in ("camera", "render", "sensor")}
     cfg["trajectory"] = {**cfg["trajectory"], "max_frames": 1}
-    r = render(tmp_path, cfg, "tof.firing.slots=4", "tof.max_bounces=1")
-    assert r.returncode == 0, r.stderr
+    rc, _, err = render_here(tmp_path, capsys, cfg, "tof.firing.slots=4", "tof.max_bounces=1")
+    assert rc == 0, err
     meta = json.loads((tmp_path / "out" / "frames" / "frame_00000.json").read_text())
     assert meta["tof"]["preset_config"]["firing"] == {"slots": 4, "crosstalk_reach_deg": 60.0}
     t = np.load(tmp_path / "out" / "frames" / "tof_00000.npz")

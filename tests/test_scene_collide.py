@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
+from cli_helpers import render_main
 from helpers import net
 from pipescan.errors import ConfigError
 from pipescan.ringhead import RingHead
@@ -73,6 +74,7 @@ def test_shipped_scenes_are_accepted():
 
 
 def test_scene_cli_refuses_the_loop_with_exit_2(tmp_path):
+    """The real entry point (``python -m pipescan.scene``, a subprocess): exit 2, stderr, nothing written."""
     spec = tmp_path / "loop.yaml"
     spec.write_text(yaml.safe_dump({"name": "loop", "segments": SQUARE_LOOP}))
     r = subprocess.run([sys.executable, "-m", "pipescan.scene", str(spec), "--out", str(tmp_path / "out")],
@@ -93,13 +95,15 @@ CFG = {
 }
 
 
-def render(tmp_path, cfg, *sets):
+def render_here(tmp_path, capsys, cfg, *sets):
+    """``python -m pipescan.render`` in this process (``pipescan.render.main``; test_render_cli runs
+    the real entry point in a subprocess): (exit code, stdout, stderr)."""
     p = tmp_path / "cfg.yaml"
     p.write_text(yaml.safe_dump(cfg))
-    args = [sys.executable, "-m", "pipescan.render", str(p), "--out", str(tmp_path / "out"), "--quiet"]
+    argv = [p, "--out", tmp_path / "out", "--quiet"]
     for s in sets:
-        args += ["--set", s]
-    return subprocess.run(args, capture_output=True, text=True, timeout=600)
+        argv += ["--set", s]
+    return render_main(argv, capsys)
 
 
 @pytest.mark.parametrize("sets,field", [
@@ -107,30 +111,30 @@ def render(tmp_path, cfg, *sets):
     (["ring_head.radius_m=0.2"], "radius_m"),
     (["trajectory.offset_m=[0.0, 0.04]"], "radius_m"),  # 40 mm off the axis + 15 mm ring > 50 mm bore radius
 ])
-def test_emitters_outside_the_bore_exit_2_and_write_nothing(tmp_path, sets, field):
-    r = render(tmp_path, CFG, *sets)
-    assert r.returncode == 2, r.stderr
-    assert field in r.stderr and "bore" in r.stderr
+def test_emitters_outside_the_bore_exit_2_and_write_nothing(tmp_path, capsys, sets, field):
+    rc, _, err = render_here(tmp_path, capsys, CFG, *sets)
+    assert rc == 2, err
+    assert field in err and "bore" in err
     assert not (tmp_path / "out").exists()
 
 
-def test_loop_network_exits_2_and_writes_nothing(tmp_path):
+def test_loop_network_exits_2_and_writes_nothing(tmp_path, capsys):
     spec = tmp_path / "loop.yaml"
     spec.write_text(yaml.safe_dump({"name": "loop", "segments": SQUARE_LOOP}))
-    r = render(tmp_path, CFG | {"network": str(spec)})
-    assert r.returncode == 2, r.stderr
-    assert "segments[0]" in r.stderr and "run into itself" in r.stderr
+    rc, _, err = render_here(tmp_path, capsys, CFG | {"network": str(spec)})
+    assert rc == 2, err
+    assert "segments[0]" in err and "run into itself" in err
     assert not (tmp_path / "out").exists()
 
 
-def test_camera_behind_the_open_entrance_is_flagged(tmp_path):
+def test_camera_behind_the_open_entrance_is_flagged(tmp_path, capsys):
     cfg = {k: v for k, v in CFG.items() if k != "tof"} | {
         "trajectory": {"start_m": 0.25, "spacing_m": 0.05, "max_frames": 2},
         "camera": {"width": 32, "height": 24, "fov_x_deg": 90, "distance_behind_ring_m": 0.5},
         "render": {"spp": 1, "max_depth": 2},
     }
-    r = render(tmp_path, cfg)
-    assert r.returncode == 0, r.stderr
+    rc, _, err = render_here(tmp_path, capsys, cfg)
+    assert rc == 0, err
     flags = [json.loads((tmp_path / "out" / "frames" / f"frame_{k:05d}.json").read_text())["camera"]["camera_outside_pipe"] for k in range(2)]
     assert flags == [True, True]  # the camera is 0.25 and 0.20 m behind the entrance
 

@@ -7,6 +7,7 @@ import sys
 import pytest
 import yaml
 
+from cli_helpers import scene_main
 from pipescan.errors import ConfigError
 from pipescan.scene.spec import parse_spec
 
@@ -90,43 +91,46 @@ def test_good_spec_in_si_units():
 
 
 def run_cli(*args, cwd=None):
+    """The real entry point, ``python -m pipescan.scene`` in a subprocess."""
     return subprocess.run([sys.executable, "-m", "pipescan.scene", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
 @pytest.mark.parametrize("what,data,where,field,value,allowed", BAD[:6] + BAD[8:11], ids=[b[0] for b in BAD[:6] + BAD[8:11]])
-def test_cli_exit_2_and_writes_nothing(tmp_path, what, data, where, field, value, allowed):
+def test_cli_exit_2_and_writes_nothing(tmp_path, capsys, what, data, where, field, value, allowed):
+    # in process (scene's main(); its return value is the exit code): test_cli_bad_yaml_and_missing_file
+    # and test_scene_collide run the real `python -m pipescan.scene`
     data = dict(data, material="mill_scale_steel")
     p = tmp_path / "bad.yaml"
     p.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
-    r = run_cli(str(p), "--out", str(out))
-    assert r.returncode == 2, r.stderr
-    assert field in r.stderr and where in r.stderr
+    rc, _, err = scene_main([p, "--out", out], capsys)
+    assert rc == 2, err
+    assert field in err and where in err
     assert not out.exists()
     assert sorted(x.name for x in tmp_path.iterdir()) == ["bad.yaml"]
 
 
-def test_cli_bad_yaml_and_missing_file(tmp_path):
+def test_cli_bad_yaml_and_missing_file(tmp_path, capsys):
     p = tmp_path / "bad.yaml"
     p.write_text("segments: [ {kind: straight\n")
-    assert run_cli(str(p), "--out", str(tmp_path / "o")).returncode == 2
-    assert run_cli(str(tmp_path / "nope.yaml")).returncode == 2
+    r = run_cli(str(p), "--out", str(tmp_path / "o"))  # the real entry point
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert scene_main([tmp_path / "nope.yaml"], capsys)[0] == 2
     assert not (tmp_path / "o").exists()
 
 
-def test_cli_builds_exports_and_draws(tmp_path):
+def test_cli_builds_exports_and_draws(tmp_path, capsys, variant):
     out = tmp_path / "tee"
-    r = run_cli("tee_right", "--out", str(out), "--chord-tol-mm", "0.1")
-    assert r.returncode == 0, r.stderr
+    rc, _, err = scene_main(["tee_right", "--out", out, "--chord-tol-mm", "0.1"], capsys)
+    assert rc == 0, err
     names = sorted(p.name for p in out.iterdir())
     for ext in ("ply", "obj", "glb", "xml", "png", "json"):
         assert f"tee_right.{ext}" in names
     assert "tee_right.mill_scale_steel.ply" in names
     # The Mitsuba XML opens in Mitsuba directly.
-    code = ("from pipescan.backend import select_variant; select_variant(); import mitsuba as mi; "
-            f"s = mi.load_file(r'{out / 'tee_right.xml'}'); print(len(s.shapes()))")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
+    import mitsuba as mi
+
+    assert len(mi.load_file(str(out / "tee_right.xml")).shapes()) == 1
     import trimesh
 
     assert trimesh.load(out / "tee_right.glb", force="mesh").is_watertight
@@ -149,12 +153,10 @@ def test_spec_files_read_1e_minus_2_as_a_number(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_spec_names_its_own_material_file_and_the_xml_is_included_from_anywhere(tmp_path, variant):
+def test_a_spec_names_its_own_material_file_and_the_xml_is_included_from_anywhere(tmp_path, capsys, variant):
     """``material: my/polished.yaml`` is a file relative to the spec; the exported Mitsuba XML
     names its PLYs by absolute path, so a scene in another folder can <include> it."""
     import shutil
-    import subprocess
-    import sys
 
     import mitsuba as mi
 
@@ -170,9 +172,8 @@ def test_a_spec_names_its_own_material_file_and_the_xml_is_included_from_anywher
     net = Network.from_file(spec)
     assert net.spec.material == str((tmp_path / "spec" / "my" / "polished.yaml").resolve())
     out = tmp_path / "scene"
-    r = subprocess.run([sys.executable, "-m", "pipescan.scene", str(spec), "--out", str(out), "--formats", "ply", "--no-draw"],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    rc, _, err = scene_main([spec, "--out", out, "--formats", "ply", "--no-draw"], capsys)
+    assert rc == 0, err
     other = tmp_path / "elsewhere"
     other.mkdir()
     (other / "outer.xml").write_text(f'<scene version="3.0.0"><include filename="{out / "net.xml"}"/></scene>')
