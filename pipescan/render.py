@@ -181,6 +181,9 @@ def _backend(cfg: dict) -> tuple:
         raise ConfigError("backend", "mode", mode, f"one of {MODES}")
     variant = b.get("variant")
     if variant is not None:
+        from .backend import ensure_llvm_path
+
+        ensure_llvm_path()  # before mitsuba imports drjit (the system LLVM aborts)
         import mitsuba
 
         if not isinstance(variant, str) or (variant not in BACKENDS and variant not in mitsuba.variants()):

@@ -29,6 +29,33 @@ def test_env_override_and_spectral_mode():
     assert r.stdout.strip() == "llvm_ad_mono", r.stderr
 
 
+def test_importing_pipescan_points_drjit_at_the_pip_llvm_first():
+    """Whatever imports mitsuba next (a config naming ``backend.variant``, a user's script): the
+    system LLVM aborts Dr.Jit here ("LLVM ERROR: Cannot select ... fmaximum"), so importing pipescan
+    sets the path before drjit is loaded (it did only in select_variant, too late for those)."""
+    r = run("import os, pipescan, drjit as dr; print(os.environ.get('DRJIT_LIBLLVM_PATH')); "
+            "print(dr.has_backend(dr.JitBackend.LLVM))")
+    assert r.returncode == 0, r.stderr
+    path, llvm = r.stdout.split()
+    assert llvm in ("True", "1") and "libLLVM" in path and os.path.isfile(path)
+
+
+@pytest.mark.slow
+def test_a_render_config_naming_the_variant_runs(tmp_path):
+    """``backend.variant`` in a config made prepare() import mitsuba before the LLVM path was set:
+    the run aborted with exit 134 on the system LLVM (found 2026-12-17)."""
+    import yaml
+
+    cfg = {"network": "straight", "chord_tol_mm": 0.5, "seed": 1, "trajectory": {"start_m": 0.3, "spacing_m": 0.1, "max_frames": 2},
+           "ring_head": {"count": 16}, "tof": {"preset": "vl53l4cd"}, "backend": {"variant": "llvm"}}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(cfg))
+    e = {k: v for k, v in os.environ.items() if k not in ("PIPESCAN_VARIANT", "DRJIT_LIBLLVM_PATH")}
+    r = subprocess.run([sys.executable, "-m", "pipescan.render", str(tmp_path / "c.yaml"), "--out", str(tmp_path / "o"), "--quiet"],
+                       capture_output=True, text=True, env=e, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "o" / "frames" / "tof_00001.npz").is_file()
+
+
 def test_bad_variant_is_a_clear_error():
     from pipescan.backend import _parse_request
 
