@@ -143,15 +143,28 @@ def load_sweeps(overrides: dict | None) -> dict:
 # ------------------------------------------------------------------------------ running
 class _Pool:
     """The sweep's local back end, sized to the tasks of each call: one task runs in this process
-    (no worker start-up, which is most of a small point's time), more in a pool of processes."""
+    (no worker start-up, which is most of a small point's time), more in a pool of processes. The
+    pool is kept from call to call until :meth:`close` (its workers start once, not once per call;
+    they start as tasks need them, so a call of 2 tasks starts at most 2)."""
 
     def __init__(self, workers: int):
         self.workers = max(1, workers)
+        self._local = None
 
     def map(self, tasks, progress=None):
         from .sweep import LocalBackend
 
-        yield from LocalBackend(min(self.workers, len(tasks)) or 1).map(tasks, progress)
+        if self.workers == 1 or len(tasks) <= 1:
+            yield from LocalBackend(1).map(tasks, progress)
+            return
+        if self._local is None:
+            self._local = LocalBackend(self.workers)
+        yield from self._local.map(tasks, progress)
+
+    def close(self) -> None:
+        local, self._local = self._local, None
+        if local is not None:
+            local.close()
 
 
 def run_sweeps(sweeps: dict, work: Path, cache: Path, workers: int, progress: bool) -> dict:
@@ -172,14 +185,17 @@ def run_sweeps(sweeps: dict, work: Path, cache: Path, workers: int, progress: bo
         except ConfigError as exc:
             raise ConfigError(f"sweep {name}: {exc.where}", exc.field, exc.value, exc.allowed) from None
     done = {}
-    for name, sw in sweeps.items():
-        t0 = time.perf_counter()
-        runner = SweepRunner(sw, work / name, pool, cache, progress)
-        search = runner.run()
-        write_outputs(runner, search, time.perf_counter() - t0)
-        done[name] = SweepResult(name, sw, runner, search, work / name, time.perf_counter() - t0)
-        log.warning("replication: sweep %s: %d rows, %d renders, %.0f s", name, len(runner.rows), runner.n_rendered,
-                    done[name].elapsed_s)
+    try:
+        for name, sw in sweeps.items():
+            t0 = time.perf_counter()
+            runner = SweepRunner(sw, work / name, pool, cache, progress)
+            search = runner.run()
+            write_outputs(runner, search, time.perf_counter() - t0)
+            done[name] = SweepResult(name, sw, runner, search, work / name, time.perf_counter() - t0)
+            log.warning("replication: sweep %s: %d rows, %d renders, %.0f s", name, len(runner.rows), runner.n_rendered,
+                        done[name].elapsed_s)
+    finally:
+        pool.close()
     return done
 
 

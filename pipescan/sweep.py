@@ -428,14 +428,40 @@ def metric_value(section: dict, name: str):
 # ---------------------------------------------------------------------------------- back ends
 class LocalBackend:
     """A process pool sized to the machine (``spawn``: workers start Dr.Jit fresh), one Dr.Jit
-    thread per worker so that the workers share the cores instead of fighting over them."""
+    thread per worker so that the workers share the cores instead of fighting over them.
+
+    The pool lives from the first :meth:`map` to :meth:`close` (or the end of a ``with`` block):
+    a worker's start-up (Python, Mitsuba, Dr.Jit, the scene libraries: seconds of CPU) is paid once
+    per sweep, not once per call; a minimum-count search calls :meth:`map` once per count. Workers
+    start as tasks need them (at most ``workers``). A failed call closes the pool (as before, after
+    the tasks already submitted have finished); the next call starts a fresh one."""
 
     def __init__(self, workers: int | None = None):
         self.workers = max(1, int(workers or os.cpu_count() or 1))
+        self._pool = None
+
+    def _executor(self):
+        if self._pool is None:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"))
+        return self._pool
+
+    def close(self) -> None:
+        """Stop the pool's workers (waiting for running tasks); a later :meth:`map` starts a new pool."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
     def map(self, tasks: list, progress=None):
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
         threads = 1 if self.workers > 1 else None
         for t in tasks:
@@ -444,10 +470,14 @@ class LocalBackend:
             for i, t in enumerate(tasks):
                 yield i, run_point(t)
             return
-        with ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn")) as pool:
+        pool = self._executor()
+        try:
             futs = {pool.submit(run_point, t): i for i, t in enumerate(tasks)}
             for f in as_completed(futs):
                 yield futs[f], f.result()
+        except BaseException:  # a failed task, a broken pool or an abandoned call: as the old per-call pool did
+            self.close()
+            raise
 
 
 class RayBackend:
@@ -760,7 +790,11 @@ def main(argv=None) -> int:
                 raise ConfigError("command line", "--address", args.address, "only with --backend ray")
             backend = LocalBackend(args.workers or sw.workers)
         runner = SweepRunner(sw, out, backend, Path(args.cache) if args.cache else default_cache(), not args.quiet)
-        search = runner.run()  # every point validates before anything renders
+        try:
+            search = runner.run()  # every point validates before anything renders
+        finally:
+            if hasattr(backend, "close"):
+                backend.close()
     except ConfigError as exc:
         print(f"error: invalid sweep: {exc}", file=sys.stderr)
         return 2

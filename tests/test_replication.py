@@ -136,3 +136,33 @@ def test_validation_index_follows_the_network_file(tmp_path, monkeypatch):
     spec.write_text(yaml.safe_dump(doc))
     monkeypatch.setattr(S, "_VALID", {})
     assert S.validate_point(sw, 0, {}, 1, cache)[1] != h1
+
+
+def test_pool_runs_one_task_here_and_keeps_one_process_pool_between_calls(monkeypatch):
+    """The replication's back end: a single task runs in this process (a one-worker backend); calls of
+    several tasks share one process pool (one LocalBackend of the given size) until close()."""
+    made = []
+
+    class Fake:
+        def __init__(self, workers):
+            self.workers, self.calls, self.closed = workers, 0, False
+            made.append(self)
+
+        def map(self, tasks, progress=None):
+            self.calls += 1
+            for i, t in enumerate(tasks):
+                yield i, t * 10
+
+        def close(self):
+            self.closed = True
+
+    monkeypatch.setattr(S, "LocalBackend", Fake)
+    pool = RP._Pool(3)
+    assert list(pool.map([1])) == [(0, 10)] and [m.workers for m in made] == [1]
+    assert list(pool.map([1, 2])) == [(0, 10), (1, 20)] and list(pool.map([3, 4, 5])) == [(0, 30), (1, 40), (2, 50)]
+    assert [m.workers for m in made] == [1, 3] and made[1].calls == 2 and not made[1].closed
+    pool.close()
+    assert made[1].closed
+    assert list(pool.map([6, 7])) == [(0, 60), (1, 70)] and [m.workers for m in made] == [1, 3, 3]
+    one = RP._Pool(1)
+    assert list(one.map([8, 9])) == [(0, 80), (1, 90)] and made[-1].workers == 1

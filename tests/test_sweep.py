@@ -15,6 +15,7 @@ import yaml
 from pipescan import sweep as S
 
 # one xdist worker runs them all: the module-scoped grid run is shared, and Ray starts once
+# (the real minimum-count search, which needs neither, is its own group: another worker can take it)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("sweep")]
 
 BASE = {
@@ -141,19 +142,57 @@ def test_minimum_count_finds_the_known_answer_on_a_synthetic_metric(tmp_path):
     assert fake.counts.count(37) == 2  # each count once per seed
 
 
-def test_minimum_count_on_a_small_real_case(tmp_path):
+@pytest.mark.xdist_group("sweep-minimum-count")  # no grid run, no Ray: free to run beside the "sweep" group
+def test_minimum_count_on_a_small_real_case(tmp_path, monkeypatch):
     """Fewest beams of the study's quadrant detector that still see the tee (event recall of the
-    full 24-beam ring), on the study's proximity sensor."""
+    full 24-beam ring), on the study's proximity sensor. The search calls the local pool once per
+    count: its workers start once for the whole search (they used to start again for every count)."""
     write(tmp_path, "base.yaml", dict(BASE, ring_head={"count": 24, "radius_m": 0.015, "tilt_deg": 30}))
     p = write(tmp_path, "m.yaml", {"base": "base.yaml", "mode": "minimum-count", "seeds": [1],
                                    "count": {"key": "ring_head.keep", "min": 2, "max": 24},
                                    "metric": "events.recall", "tolerance": 0.0, "detectors": ["study-quadrant"]})
+    calls = []  # per map call: (the pool, the pids of its worker processes)
+
+    class Recording(S.LocalBackend):
+        def map(self, tasks, progress=None):
+            yield from super().map(tasks, progress)
+            calls.append((self._pool, frozenset(self._pool._processes)))
+
+    monkeypatch.setattr(S, "LocalBackend", Recording)
     assert S.main([str(p), "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--quiet", "--workers", "2"]) == 0
     rows = table(tmp_path / "out" / "table.csv")
     recall = {int(r["ring_head.keep"]): float(r["events.recall"]) for r in rows}
     summary = (tmp_path / "out" / "summary.md").read_text()
     m = int(summary.split("| study-quadrant | **")[1].split("**")[0])
     assert recall[m] >= recall[24] and all(recall[n] < recall[24] for n in recall if n < m)
+    assert len(calls) == len(recall) >= 3  # one call per count evaluated
+    assert len({id(pool) for pool, _ in calls}) == 1 and len(set().union(*(pids for _, pids in calls))) <= 2
+
+
+def test_local_pool_closes_after_a_failed_task_and_starts_afresh(monkeypatch):
+    """A task that fails closes the pool (as the per-call pool did); the next call gets a new one.
+    A thread pool stands in for the processes (the logic is the backend's, not the workers')."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    b = S.LocalBackend(2)
+    made = []
+
+    def executor():
+        if b._pool is None:
+            b._pool = ThreadPoolExecutor(2)
+            made.append(b._pool)
+        return b._pool
+
+    monkeypatch.setattr(b, "_executor", executor)
+    monkeypatch.setattr(S, "run_point", lambda t: {"n": t["n"] * 10} if t["n"] >= 0 else 1 / 0)
+    assert sorted(r["n"] for _i, r in b.map([{"n": 1}, {"n": 2}])) == [10, 20]
+    assert sorted(r["n"] for _i, r in b.map([{"n": 3}])) == [30] and len(made) == 1  # kept between calls
+    with pytest.raises(ZeroDivisionError):
+        list(b.map([{"n": 4}, {"n": -1}]))
+    assert b._pool is None and made[0]._shutdown
+    assert [r["n"] for _i, r in b.map([{"n": 5}])] == [50] and len(made) == 2
+    b.close()
+    assert b._pool is None and made[1]._shutdown
 
 
 def test_local_and_ray_backends_give_the_same_table(grid_run):
