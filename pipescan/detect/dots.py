@@ -123,11 +123,12 @@ def _circular_nanmedian(x: np.ndarray, order: np.ndarray, window: int, index: np
 
 
 def _bins(geo):
-    """The band's 1-px radial bins (cached on the geometry), as a (max per bin, rows) table of band
-    indices padded with ``len(band)`` (the sentinel, -inf): one row per bin in band order
-    (emitter, then radius), with one all-sentinel row before each emitter's bins and after the
-    last, so that a bin's neighbours along its band are the rows above and below. Also each row's
-    emitter and mean radius."""
+    """The band's 1-px radial bins (cached on the geometry): one row per bin in band order
+    (emitter, then radius), with one sentinel row (-inf) before each emitter's bins and after the
+    last, so that a bin's neighbours along its band are the rows above and below. Returns the
+    band indices of pixel ``j`` of every bin that has one (bins sorted by pixel count, most
+    first: a prefix for each ``j``), each row's place in that order, and each row's emitter and
+    mean radius."""
     e, rho = geo.band_emitter, geo.band_rho
     key = e.astype(np.int64) * (int(geo.key_scale) + 2) + np.floor(rho).astype(np.int64)
     st = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
@@ -145,7 +146,15 @@ def _bins(geo):
     bep[row] = be
     brhop = np.full(rows, np.nan)
     brhop[row] = brho
-    return np.ascontiguousarray(G.T), bep, brhop  # (max per bin, rows): the max is over axis 0
+    # the same maxima with no padding: the bins sorted by pixel count (most first), so that the
+    # bins with a j-th pixel are a prefix; pixel j of each is a band index. ``inv``: each padded
+    # row's place in that order (``len(st)``, a -inf slot, for the sentinel rows)
+    bo = np.argsort(-cnt, kind="stable")
+    cs = cnt[bo]
+    pref = [st[bo[: int(np.count_nonzero(cs > j))]] + j for j in range(k)]
+    inv = np.full(rows, len(st), np.intp)
+    inv[row[bo]] = np.arange(len(st))
+    return pref, inv, bep, brhop
 
 
 def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
@@ -159,13 +168,18 @@ def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
     if bins is None:
         bins = _bins(geo)
         geo._dots_bins = bins
-    G, be, brho = bins
-    # the profile: the maximum of each 1-px bin (one gather and one reduction over the padded
-    # table); the sentinel rows between emitters are -inf, so a bin's neighbours are rows +- 1
-    vx = np.empty(len(v) + 1, v.dtype)
-    vx[:-1] = v
-    vx[-1] = -np.inf
-    pp = np.maximum.reduce(vx[G], axis=0)  # (a reduction over the short axis 1 would be ~6x slower)
+    pref, inv, be, brho = bins
+    # the profile: the maximum of each 1-px bin, pixel by pixel over the bins that have a j-th
+    # pixel (a prefix of the count-sorted bins: no padding gathered), then put in band order; the
+    # sentinel rows between emitters are -inf, so a bin's neighbours are rows +- 1
+    nb = len(pref[0]) if pref else 0
+    ps = np.empty(nb + 1, v.dtype)
+    ps[nb] = -np.inf
+    np.take(v, pref[0], out=ps[:nb], mode="wrap")
+    for idx in pref[1:]:
+        h = ps[: len(idx)]
+        np.maximum(h, v.take(idx, mode="wrap"), out=h)
+    pp = ps.take(inv, mode="wrap")
     p = pp[1:-1]
     left, right = pp[:-2], pp[2:]
     is_max = (p >= left) & (p > right) & (p > thr)

@@ -261,6 +261,14 @@ def closest_points(C, d, o, l):
     return s, t, P2, np.linalg.norm(P2 - P1, axis=1)
 
 
+def _runs(lo: np.ndarray, hi: np.ndarray):
+    """:func:`_slices` where ``hi >= lo`` everywhere, and the slices' lengths."""
+    ln = hi - lo
+    cs = np.cumsum(ln)
+    tot = int(cs[-1]) if len(cs) else 0
+    return np.repeat(lo - cs + ln, ln) + np.arange(tot), ln
+
+
 def _slices(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Concatenated ``arange(lo[i], hi[i])`` for all i (empty where hi <= lo)."""
     ln = np.maximum(hi - lo, 0)
@@ -362,6 +370,7 @@ class _Geometry:
         self.band_emitters = np.flatnonzero(self.band_count)  # emitters with a band in the image
         self.band_starts = np.searchsorted(e, self.band_emitters)
         self.band_end = np.searchsorted(e, self.band_emitters, side="right")
+        self.band_emitters3 = np.tile(self.band_emitters, 3)
 
     def strided(self, step: int):
         """Every ``step``-th band pixel's emitter and radius (cached): the noise sample."""
@@ -439,10 +448,12 @@ class RingDetector(Detector):
         x0, y0, x1, y1 = geo.roi
         n = geo.n
         stats = {}
-        empty = (np.full((n, 2), np.nan), np.zeros(n, bool), np.zeros(n), stats)
+        def empty():
+            return np.full((n, 2), np.nan), np.zeros(n, bool), np.zeros(n), stats
+
         if len(geo.band_index) == 0:
             stats.update(background=np.nan, noise=np.nan, threshold=np.inf, peak=-np.inf)
-            return empty
+            return empty()
         pattern = (bayer if isinstance(bayer, str) else cfg.bayer_pattern) if bayer else None
         raw = bool(pattern) and cfg.bayer_raw and cfg.channel == "red" and image.ndim == 3 and cfg.blur_sigma_px > 0
         if raw:
@@ -459,11 +470,17 @@ class RingDetector(Detector):
             b = D.bayer_matched_filter(g - float(np.median(sb)), M, cfg.blur_sigma_px, den)
         else:
             sigma = max(cfg.blur_sigma_px, cfg.bayer_blur_sigma_px) if bayer else cfg.blur_sigma_px
-            g = as_gray_float(image[y0:y1, x0:x1], cfg.channel, "camera frame")
+            if image.ndim == 2 or cfg.channel == "red":
+                # (as_gray_float's values: a contiguous copy of the channel first, then the cast,
+                # which is a vectorised loop on contiguous input)
+                g = np.ascontiguousarray(image[y0:y1, x0:x1] if image.ndim == 2 else image[y0:y1, x0:x1, 0]).astype(np.float32, copy=False)
+            else:
+                g = as_gray_float(image[y0:y1, x0:x1], cfg.channel, "camera frame")
             b = cv2.GaussianBlur(g, (0, 0), sigma) if sigma > 0 else g
         # the band: every pixel where some dot can be, grouped by emitter, sorted by radius
-        v = np.ascontiguousarray(b).ravel()[geo.band_index]
-        e, rho = geo.band_emitter, geo.band_rho
+        # (np.take with mode "wrap" (the indices are in range) is the cheapest gather)
+        v = np.ascontiguousarray(b).ravel().take(geo.band_index, mode="wrap")
+        rho = geo.band_rho
         ne, st, en = geo.band_emitters, geo.band_starts, geo.band_end
         w = cfg.peak_window_px
         step = cfg.noise_stride * cfg.noise_stride
@@ -483,20 +500,26 @@ class RingDetector(Detector):
         hn = ne[has[ne]]
         b0 = hn * geo.key_scale + rc[hn]
         lo_hi = np.searchsorted(geo.band_key, np.concatenate([b0 - (w + 0.01), b0 + (w + 0.01)]))
-        near = _slices(lo_hi[: len(hn)], lo_hi[len(hn):])
-        en_ = e[near]
-        at = near[(v[near] >= pk[en_]) & (np.abs(rho[near] - rcf[en_]) <= w)]
-        cnt_at = np.bincount(e[at], minlength=n)
-        rpn = np.where(cnt_at > 0, np.bincount(e[at], rho[at], minlength=n) / np.maximum(cnt_at, 1), np.where(has, rc, 0.0))
+        near, ln_near = _runs(lo_hi[: len(hn)], lo_hi[len(hn):])
+        en_ = np.repeat(hn, ln_near)  # the emitter of each (= e[near])
+        rn = rho.take(near, mode="wrap")
+        at = (v.take(near, mode="wrap") >= pk.take(en_, mode="wrap")) & (np.abs(rn - rcf.take(en_, mode="wrap")) <= w)
+        e_at = en_[at]
+        cnt_at = np.bincount(e_at, minlength=n)
+        rpn = np.where(cnt_at > 0, np.bincount(e_at, rn[at], minlength=n) / np.maximum(cnt_at, 1), np.where(has, rc, 0.0))
         rp = rpn[ne]
         # the window |rho - rp| <= w and the local-background ring w < |rho - rp| <= 2w of each
         # emitter are contiguous slices of the band (sorted by emitter, then radius)
         base = ne * geo.key_scale + rp
         # (one search: side "right" of x is side "left" of the next double above x)
         q = np.concatenate([base - 2 * w, base - w, np.nextafter(base + w, np.inf), np.nextafter(base + 2 * w, np.inf)])
-        c0, c1, c2, c3 = np.clip(np.searchsorted(geo.band_key, q).reshape(4, -1), st, en)
-        win = _slices(c1, c2)
-        ring_ = np.concatenate([_slices(c0, c1), _slices(c2, c3)])
+        c0, c1, c2, c3 = np.minimum(np.maximum(np.searchsorted(geo.band_key, q).reshape(4, -1), st), en)  # (np.clip's values)
+        # one pass over the slices: the ring below, the ring above (together the local-background
+        # ring, in the order bincount sums them), then the window
+        sl, ln_sl = _runs(np.concatenate([c0, c2, c1]), np.concatenate([c1, c3, c2]))
+        e_sl = np.repeat(geo.band_emitters3, ln_sl)
+        v_sl = v.take(sl, mode="wrap")
+        n_ring = int(ln_sl[: 2 * len(ne)].sum())
         # background and noise: median and MAD of the band away from every candidate dot
         step = cfg.noise_stride * cfg.noise_stride
         rpf = np.zeros(n, np.float32)
@@ -511,21 +534,21 @@ class RingDetector(Detector):
         thr = bg + max(cfg.k_sigma * noise, cfg.rel_threshold * (peak - bg), cfg.abs_threshold)
         stats.update(background=bg, noise=noise, threshold=thr, peak=peak)
         if peak <= thr:
-            return empty
+            return empty()
         # local background: the band just outside the window. Where it is above the threshold
         # (interreflection glow) the dot is the part ``local_rel`` of the way from it to the peak
-        er = e[ring_]
+        er = e_sl[:n_ring]
         cnt = np.bincount(er, minlength=n)
-        lb = np.where(cnt > 0, np.bincount(er, v[ring_], minlength=n) / np.maximum(cnt, 1), bg)
+        lb = np.where(cnt > 0, np.bincount(er, v_sl[:n_ring], minlength=n) / np.maximum(cnt, 1), bg)
         T = np.where(lb > thr, lb + cfg.local_rel * (pk - lb), thr).astype(np.float32)
         T[~has] = np.inf  # no candidate: nothing to weigh
-        ew = e[win]
-        wt = v[win] - T[ew]
+        ew = e_sl[n_ring:]
+        wt = v_sl[n_ring:] - T.take(ew, mode="wrap")
         pos = wt > 0
-        es, ws, sel = ew[pos], wt[pos].astype(float), win[pos]
+        es, ws, sel = ew[pos], wt[pos].astype(float), sl[n_ring:][pos]
         S = np.bincount(es, ws, minlength=n)
-        Sx = np.bincount(es, ws * geo.band_x[sel], minlength=n)
-        Sy = np.bincount(es, ws * geo.band_y[sel], minlength=n)
+        Sx = np.bincount(es, ws * geo.band_x.take(sel, mode="wrap"), minlength=n)
+        Sy = np.bincount(es, ws * geo.band_y.take(sel, mode="wrap"), minlength=n)
         found = (pk > thr) & (S > cfg.min_dot_weight * max(thr - bg, 1e-12))
         fi = np.flatnonzero(found)  # S > 0 there
         uv = np.full((n, 2), np.nan)
