@@ -144,13 +144,15 @@ def test_minimum_count_finds_the_known_answer_on_a_synthetic_metric(tmp_path):
 
 @pytest.mark.xdist_group("sweep-minimum-count")  # no grid run, no Ray: free to run beside the "sweep" group
 def test_minimum_count_on_a_small_real_case(tmp_path, monkeypatch):
-    """Fewest beams of the study's quadrant detector that still see the tee (event recall of the
-    full 24-beam ring), on the study's proximity sensor. The search calls the local pool once per
+    """Fewest beams of ``beam-residual`` that keep the full 24-beam ring's accuracy on the tee
+    run, on the study's proximity sensor: 4 (three beams cannot fit the pipe, so calibration fails).
+    (``study-quadrant`` is no test of the search: it keeps its accuracy and recall down to 2 beams,
+    so nothing fails and the bisection is never exercised.) The search calls the local pool once per
     count: its workers start once for the whole search (they used to start again for every count)."""
     write(tmp_path, "base.yaml", dict(BASE, ring_head={"count": 24, "radius_m": 0.015, "tilt_deg": 30}))
     p = write(tmp_path, "m.yaml", {"base": "base.yaml", "mode": "minimum-count", "seeds": [1],
                                    "count": {"key": "ring_head.keep", "min": 2, "max": 24},
-                                   "metric": "events.recall", "tolerance": 0.0, "detectors": ["study-quadrant"]})
+                                   "metric": "accuracy", "tolerance": 0.0, "detectors": ["beam-residual"]})
     calls = []  # per map call: (the pool, the pids of its worker processes)
 
     class Recording(S.LocalBackend):
@@ -161,11 +163,14 @@ def test_minimum_count_on_a_small_real_case(tmp_path, monkeypatch):
     monkeypatch.setattr(S, "LocalBackend", Recording)
     assert S.main([str(p), "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "cache"), "--quiet", "--workers", "2"]) == 0
     rows = table(tmp_path / "out" / "table.csv")
-    recall = {int(r["ring_head.keep"]): float(r["events.recall"]) for r in rows}
+    acc = {int(r["ring_head.keep"]): float(r["accuracy"]) if r["status"] == "ok" else None for r in rows}
     summary = (tmp_path / "out" / "summary.md").read_text()
-    m = int(summary.split("| study-quadrant | **")[1].split("**")[0])
-    assert recall[m] >= recall[24] and all(recall[n] < recall[24] for n in recall if n < m)
-    assert len(calls) == len(recall) >= 3  # one call per count evaluated
+    m = int(summary.split("| beam-residual | **")[1].split("**")[0])
+    assert m == 4 and acc[m] >= acc[24] > 0.5
+    below = [n for n in acc if n < m]
+    assert below and all(acc[n] is None or acc[n] < acc[24] for n in below)  # the edge was found
+    assert [r["status"] for r in rows if int(r["ring_head.keep"]) == 3] == ["error"]  # 3 beams: no fit
+    assert len(calls) == len(acc) >= 3  # one call per count evaluated
     assert len({id(pool) for pool, _ in calls}) == 1 and len(set().union(*(pids for _, pids in calls))) <= 2
 
 
