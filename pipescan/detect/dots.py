@@ -42,6 +42,8 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -157,6 +159,14 @@ def _bins(geo):
     return pref, inv, bep, brhop
 
 
+@functools.lru_cache(maxsize=8)
+def _stronger(K: int) -> np.ndarray:
+    """(K, K, 1) bool: j < i (a pure function of K, cached; read-only)."""
+    t = np.tri(K, K, -1, dtype=bool)[:, :, None]
+    t.flags.writeable = False
+    return t
+
+
 def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
     """The ``n_keep`` strongest local maxima of each emitter's band profile above ``thr``.
 
@@ -197,9 +207,11 @@ def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
     R[ce[keep], rank[keep]] = cr[keep]
     A[ce[keep], rank[keep]] = ca[keep]
     # non-maximum suppression: a maximum within sep_px of a stronger one of the same emitter is its shoulder
-    d = np.abs(R[:, :, None] - R[:, None, :])
-    stronger = np.tri(K, K, -1, dtype=bool)[None]  # j < i is stronger (sorted)
-    sup = np.any((d < sep_px) & stronger, axis=2)
+    # (laid out (i, j, emitter), so that the "any" over j runs along whole rows of emitters)
+    RT = R.T
+    close = np.abs(RT[:, None, :] - RT[None, :, :]) < sep_px
+    close &= _stronger(K)  # j < i is stronger (sorted)
+    sup = np.logical_or.reduce(close, axis=1).T
     A = np.where(sup, -np.inf, A)
     R = np.where(sup, np.nan, R)
     o = np.argsort(-A, axis=1, kind="stable")[:, :n_keep]

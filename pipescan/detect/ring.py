@@ -214,27 +214,36 @@ def fit_circle_ransac(pts: np.ndarray, order: np.ndarray, trials: int, thr: floa
     """
     m = len(pts)
     i, j, k = _triplets(m, trials, seed)
-    P = pts[order]
-    cen, rad = circle_through(P[i], P[j], P[k])
+    # (circle_through's arithmetic on contiguous coordinate arrays: the same values, without
+    # numpy's buffered iteration over strided columns)
+    x, y = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+    ii, jj, kk = order.take(i), order.take(j), order.take(k)
+    ax, ay, bx, by, cx, cy = x.take(ii), y.take(ii), x.take(jj), y.take(jj), x.take(kk), y.take(kk)
+    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+        ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+        uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    rad = np.hypot(ax - ux, ay - uy)
     good = np.isfinite(rad)
-    cen, rad = cen[good], rad[good]
+    if not good.all():
+        ux, uy, rad = ux[good], uy[good], rad[good]
     if len(rad) == 0:
         return None
-    dx, dy = pts[None, :, 0] - cen[:, 0, None], pts[None, :, 1] - cen[:, 1, None]
+    dx, dy = x[None, :] - ux[:, None], y[None, :] - uy[:, None]
     dist = np.abs(np.sqrt(dx * dx + dy * dy) - rad[:, None])
-    score = (dist < thr).sum(1)
+    score = np.count_nonzero(dist < thr, axis=1)
     best = int(np.argmax(score))
     inl = dist[best] < thr
     c, r = kasa_circle(pts[inl])
     # the minimal-sample circle is noisy: alternate inlier selection and refinement until stable
     fitted = None
-    x, y = pts[:, 0], pts[:, 1]
     for _ in range(4):
         new = np.abs(np.hypot(x - c[0], y - c[1]) - r) < thr
-        if new.sum() < 3:
+        if np.count_nonzero(new) < 3:
             break
         c, r, rms = refine_circle(pts[new], c, r)
-        if np.array_equal(new, inl):
+        if (new == inl).all():
             fitted = rms  # refined on the final inlier set already
             break
         inl = new
