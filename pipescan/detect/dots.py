@@ -160,15 +160,21 @@ def _bins(geo):
 
 
 @functools.lru_cache(maxsize=8)
-def _stronger(K: int) -> np.ndarray:
-    """(K, K, 1) bool: j < i (a pure function of K, cached; read-only)."""
-    t = np.tri(K, K, -1, dtype=bool)[:, :, None]
-    t.flags.writeable = False
-    return t
+def _pairs(K: int):
+    """The index pairs (i, j), j < i < K, grouped by i, and where each group of i = 1 .. K-1
+    starts (a pure function of K, cached; read-only)."""
+    I, J = np.tril_indices(K, -1)  # row-major: grouped by i, j ascending
+    starts = np.searchsorted(I, np.arange(1, K))
+    for a in (I, J, starts):
+        a.flags.writeable = False
+    return I, J, starts
 
 
-def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
+def candidates(v: np.ndarray | None, geo, thr: float, n_keep: int, sep_px: float, flat: np.ndarray | None = None):
     """The ``n_keep`` strongest local maxima of each emitter's band profile above ``thr``.
+
+    ``v``: the filtered band's values (band order); or None and ``flat``: the filtered ROI,
+    flattened (the band's pixels are gathered from it directly).
 
     Returns ``rho`` (n, n_keep) band radius (NaN where none) and ``amp`` (n, n_keep) filtered value
     (-inf where none), strongest first.
@@ -179,16 +185,23 @@ def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
         bins = _bins(geo)
         geo._dots_bins = bins
     pref, inv, be, brho = bins
+    if v is None:
+        src = flat
+        pref = geo.__dict__.get("_dots_pref_roi")
+        if pref is None:
+            pref = geo._dots_pref_roi = [geo.band_index[p] for p in bins[0]]
+    else:
+        src = v
     # the profile: the maximum of each 1-px bin, pixel by pixel over the bins that have a j-th
     # pixel (a prefix of the count-sorted bins: no padding gathered), then put in band order; the
     # sentinel rows between emitters are -inf, so a bin's neighbours are rows +- 1
     nb = len(pref[0]) if pref else 0
-    ps = np.empty(nb + 1, v.dtype)
+    ps = np.empty(nb + 1, src.dtype)
     ps[nb] = -np.inf
-    np.take(v, pref[0], out=ps[:nb], mode="wrap")
+    np.take(src, pref[0], out=ps[:nb], mode="wrap")
     for idx in pref[1:]:
         h = ps[: len(idx)]
-        np.maximum(h, v.take(idx, mode="wrap"), out=h)
+        np.maximum(h, src.take(idx, mode="wrap"), out=h)
     pp = ps.take(inv, mode="wrap")
     p = pp[1:-1]
     left, right = pp[:-2], pp[2:]
@@ -207,11 +220,15 @@ def candidates(v: np.ndarray, geo, thr: float, n_keep: int, sep_px: float):
     R[ce[keep], rank[keep]] = cr[keep]
     A[ce[keep], rank[keep]] = ca[keep]
     # non-maximum suppression: a maximum within sep_px of a stronger one of the same emitter is its shoulder
-    # (laid out (i, j, emitter), so that the "any" over j runs along whole rows of emitters)
-    RT = R.T
-    close = np.abs(RT[:, None, :] - RT[None, :, :]) < sep_px
-    close &= _stronger(K)  # j < i is stronger (sorted)
-    sup = np.logical_or.reduce(close, axis=1).T
+    # (only the pairs j < i: j is the stronger (sorted); laid out (pair, emitter), grouped by i,
+    # so that the "any" over j is a reduceat over whole rows of emitters)
+    I, J, starts = _pairs(K)
+    RT = np.ascontiguousarray(R.T)
+    close = np.abs(RT.take(I, axis=0) - RT.take(J, axis=0)) < sep_px
+    sup = np.zeros((K, n), bool)
+    if K > 1:
+        sup[1:] = np.logical_or.reduceat(close, starts, axis=0)
+    sup = sup.T
     A = np.where(sup, -np.inf, A)
     R = np.where(sup, np.nan, R)
     o = np.argsort(-A, axis=1, kind="stable")[:, :n_keep]
@@ -229,7 +246,7 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     if not valid.any():
         return np.full(n, np.nan), np.full(n, -np.inf)
     ex = A - bg
-    top = np.max(np.where(valid, ex, -np.inf), axis=1)
+    top = np.maximum.reduce(np.where(valid, ex, -np.inf).T, axis=0)  # (over the leading axis: whole rows at a time)
     strong = valid & (ex >= strong_rel * top[:, None])
     key = range_sign(geo)[:, None] * R  # grows with range along the laser ray
     kk = np.where(strong, key, np.inf)

@@ -388,6 +388,13 @@ class _Geometry:
             c[step] = (self.band_emitter[::step].copy(), self.band_rho[::step].copy())
         return c[step]
 
+    def strided_index(self, step: int) -> np.ndarray:
+        """Every ``step``-th band pixel's index into the ROI (cached)."""
+        c = self.__dict__.setdefault("_strided_index", {})
+        if step not in c:
+            c[step] = self.band_index[::step].copy()
+        return c[step]
+
     def in_image(self, t: float, margin_px: float = 1.0) -> np.ndarray:
         """(n,) bool: whether each emitter's dot at range ``t`` along its laser ray is in the image
         (in front of the camera, ``margin_px`` inside the borders)."""
@@ -488,17 +495,20 @@ class RingDetector(Detector):
             b = cv2.GaussianBlur(g, (0, 0), sigma) if sigma > 0 else g
         # the band: every pixel where some dot can be, grouped by emitter, sorted by radius
         # (np.take with mode "wrap" (the indices are in range) is the cheapest gather)
-        v = np.ascontiguousarray(b).ravel().take(geo.band_index, mode="wrap")
+        # (the band's values are never gathered whole: each step gathers what it needs from the
+        # image, through the band's index)
+        flat = np.ascontiguousarray(b).ravel()
+        bi = geo.band_index
         rho = geo.band_rho
         ne, st, en = geo.band_emitters, geo.band_starts, geo.band_end
         w = cfg.peak_window_px
         step = cfg.noise_stride * cfg.noise_stride
         # candidates: local maxima of each band's radial profile above a first threshold (dots are
         # a few % of the band, so its median and MAD are the background and noise)
-        sub0 = v[::step]
+        sub0 = flat.take(geo.strided_index(step), mode="wrap")  # (= v[::step], v the band's values)
         bg0 = _median(sub0)
         thr0 = bg0 + max(cfg.k_sigma * 1.4826 * _median(np.abs(sub0 - bg0)), cfg.abs_threshold)
-        R, A = D.candidates(v, geo, thr0, cfg.dot_candidates, w)
+        R, A = D.candidates(None, geo, thr0, cfg.dot_candidates, w, flat=flat)
         rc, ac = D.choose(R, A, geo, bg0, cfg.dot_strong_rel, cfg.dot_continuity_window, cfg.dot_continuity_px)
         pk = ac.astype(np.float32)
         has = np.isfinite(rc)
@@ -512,7 +522,7 @@ class RingDetector(Detector):
         near, ln_near = _runs(lo_hi[: len(hn)], lo_hi[len(hn):])
         en_ = np.repeat(hn, ln_near)  # the emitter of each (= e[near])
         rn = rho.take(near, mode="wrap")
-        at = (v.take(near, mode="wrap") >= pk.take(en_, mode="wrap")) & (np.abs(rn - rcf.take(en_, mode="wrap")) <= w)
+        at = (flat.take(bi.take(near, mode="wrap"), mode="wrap") >= pk.take(en_, mode="wrap")) & (np.abs(rn - rcf.take(en_, mode="wrap")) <= w)
         e_at = en_[at]
         cnt_at = np.bincount(e_at, minlength=n)
         rpn = np.where(cnt_at > 0, np.bincount(e_at, rn[at], minlength=n) / np.maximum(cnt_at, 1), np.where(has, rc, 0.0))
@@ -527,16 +537,16 @@ class RingDetector(Detector):
         # ring, in the order bincount sums them), then the window
         sl, ln_sl = _runs(np.concatenate([c0, c2, c1]), np.concatenate([c1, c3, c2]))
         e_sl = np.repeat(geo.band_emitters3, ln_sl)
-        v_sl = v.take(sl, mode="wrap")
+        v_sl = flat.take(bi.take(sl, mode="wrap"), mode="wrap")
         n_ring = int(ln_sl[: 2 * len(ne)].sum())
         # background and noise: median and MAD of the band away from every candidate dot
         step = cfg.noise_stride * cfg.noise_stride
         rpf = np.zeros(n, np.float32)
         rpf[ne] = rp
         es_, rs_ = geo.strided(step)
-        sub = v[::step][np.abs(rs_ - rpf[es_]) > 2 * w]
+        sub = sub0[np.abs(rs_ - rpf[es_]) > 2 * w]
         if len(sub) < 16:
-            sub = v[::step]
+            sub = sub0
         bg = _median(sub)
         noise = 1.4826 * _median(np.abs(sub - bg))
         peak = float(pk.max())  # of the chosen dots, not of the speckle elsewhere in the bands
@@ -633,7 +643,7 @@ class RingDetector(Detector):
         found = np.isfinite(t)
         code = np.where(found, VALID, MISSING).astype(np.int8)
         if found.any() and not found.all():
-            unseen = ~m["geometry"].in_image(float(np.median(t[found])))
+            unseen = ~m["geometry"].in_image(_median(t[found]))  # (np.median's value)
             code[~found & unseen] = IGNORE
         return code
 

@@ -112,6 +112,13 @@ def _median(x: np.ndarray) -> float:
     return float(s[m // 2 - 1] + s[m // 2]) / 2  # the sum in x's dtype, as np.median's mean
 
 
+def _nanmax_abs(x: np.ndarray) -> float:
+    """``float(np.nanmax(np.abs(x)))`` (NaN where all are NaN) without np.nanmax's overhead."""
+    a = np.abs(x)
+    a = a[~np.isnan(a)]
+    return float(a.max()) if len(a) else float("nan")
+
+
 def circular_runs(codes: np.ndarray):
     """Runs of equal codes around a circular sequence: (start, length, code) arrays."""
     n = len(codes)
@@ -376,7 +383,7 @@ def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None,
             "angle_deg": _circ_mean_deg(phi_sorted[idx]),
             "width_deg": float(np.rad2deg(lengths[k] * spacing)),
             "missing_frac": float(miss_sorted[idx].mean()),
-            "max_dev_mm": float(np.nanmax(np.abs(res_sorted[idx]))) if v.any() else float("inf"),
+            "max_dev_mm": _nanmax_abs(res_sorted[idx]) if v.any() else float("inf"),
             "min_range_m": float(t_sorted[idx][v].min()) if v.any() else None,
         }
         r["side"] = side_of_angle(r["angle_deg"])
