@@ -30,10 +30,11 @@ study: $(STAMP)
 	$(PY) -m pipescan.render examples/study_course.yaml --out out/study/render --overwrite
 	$(PY) -m pipescan.evaluate out/study/render --out out/study/report
 
-# the suite on up to 4 cores (pytest-xdist; tests of one xdist_group stay on one worker)
+# the suite on up to 4 cores (pytest-xdist; tests of one xdist_group stay on one worker); the 15
+# slowest tests are listed at the end, so a CI log shows where its minutes went
 TEST_JOBS ?= $(shell $(PYTHON) -c 'import os; print(max(1, min(4, len(os.sched_getaffinity(0)))))' 2>/dev/null || echo 2)
 test: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup --durations=15
 
 # the long randomized and stress tests (more hypothesis examples, 200 stress runs): by hand
 test-thorough: $(STAMP)
