@@ -169,7 +169,8 @@ def refine_circle(pts, c, r, iters: int = 3):
     m = P.shape[1]
     for _ in range(iters):
         d = P - np.array([[cx], [cy]])
-        rho = np.sqrt(np.einsum("ij,ij->j", d, d))
+        d0, d1 = d
+        rho = np.sqrt(d0 * d0 + d1 * d1)  # (= einsum("ij,ij->j", d, d): 0 + d0^2 + d1^2)
         rho = np.where(rho > 0, rho, 1e-12)
         res = rho - r
         # J = -(dx / rho, dy / rho, 1): the 3 x 3 normal equations J^T J step = -J^T res
@@ -187,8 +188,8 @@ def refine_circle(pts, c, r, iters: int = 3):
         cx, cy, r = cx + s0, cy + s1, r + s2
         if max(abs(s0), abs(s1), abs(s2)) < 1e-7:
             break
-    d = P - np.array([[cx], [cy]])
-    res = np.sqrt(np.einsum("ij,ij->j", d, d)) - r
+    d0, d1 = P[0] - cx, P[1] - cy
+    res = np.sqrt(d0 * d0 + d1 * d1) - r
     return np.array([cx, cy]), float(r), float(np.sqrt((res * res).sum() / m))
 
 
