@@ -319,7 +319,11 @@ class _Geometry:
         self.theta = np.arctan2(-dv[:, 1], dv[:, 0])  # image angle of each emitter's epipolar line
         n = ring.n
         self.n = n
-        self.phi_order = np.argsort(ring.phi)
+        # the ring's beam angles and tilt (RingHead is frozen; its properties recompute them)
+        self.phi = ring.phi
+        self.phi.flags.writeable = False
+        self.alpha = ring.alpha
+        self.phi_order = np.argsort(self.phi)
         # nearest emitter line for every image angle (a look-up table, any n)
         size = 360 * self.LUT_PER_DEG
         grid = np.deg2rad((np.arange(size) + 0.5) / self.LUT_PER_DEG)
@@ -653,14 +657,15 @@ class RingDetector(Detector):
         frames (:func:`pipescan.detect.sectors.held_axis`), judged against instead of a fit."""
         m = self.measure(frame)
         cfg = self.config
-        ring = m["geometry"].ring
+        geo = m["geometry"]
+        ring = geo.ring
         if m["n_dots"] < cfg.min_dots:
             det = unknown(f"only {m['n_dots']} dots found (min_dots = {cfg.min_dots})", method=self.name, n_dots=m["n_dots"], **m["stats"])
             self.say("Decision Making Required")
             return det
         code = self._codes(m)
         W = m["wall_points"]
-        res = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, cfg, cfg.nominal_diameter_mm, order=m["geometry"].phi_order,
+        res = analyse(geo.phi, m["range_m"], code, ring.radius_m, geo.alpha, cfg, cfg.nominal_diameter_mm, order=geo.phi_order,
                       points=W if cfg.pose_fit else None, axis=axis)
         extra = {"method": self.name, "n_dots": m["n_dots"], "circle": m.get("circle"), "ellipse": m.get("ellipse"), "range_m": m["range_m"], **m["stats"]}
         if "beam_class" in res:
