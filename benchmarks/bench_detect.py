@@ -8,6 +8,11 @@ straight pipe and a T-junction, 127 dots; range tables of 127 beams. Prints fram
 times that commit's ``ring`` in the same process, interleaved with this one in bursts of 30 frames
 (CPU time), so that both see the same load on a shared machine: the old/new ratio is then
 meaningful even where the absolute rates are not.
+
+``--ring-loop N`` only runs ``ring`` on the three frames N times (after calibration and two
+warm-up rounds), untimed: for counting instructions, which no load changes, e.g.
+``valgrind --tool=callgrind python benchmarks/bench_detect.py --ring-loop 20`` minus the same with
+``--ring-loop 0``, divided by 60, is the instructions per frame.
 """
 
 from __future__ import annotations
@@ -54,6 +59,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", help="a checkout of another commit: time its ring interleaved with this one")
     ap.add_argument("--rounds", type=int, default=40, help="bursts per version with --baseline")
+    ap.add_argument("--ring-loop", type=int, default=None, metavar="N", help="only run ring N times over the three frames, untimed (for callgrind)")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
     ring = RingHead()
@@ -62,6 +68,16 @@ def main(argv=None):
     imgs = [cam.frame(straight)[0], cam.frame(tee)[0], cam.frame(straight, noise_sigma=40.0, rng=np.random.default_rng(0))[0]]
     tabs = [range_frame(straight, ring), range_frame(tee, ring), range_frame(straight, ring, sigma_m=1e-3, rng=np.random.default_rng(0))]
     noisy_tabs = [range_frame(straight, ring, sigma_m=1e-3, rng=np.random.default_rng(s)) for s in range(1, 11)]
+    if args.ring_loop is not None:
+        det = make_detector("ring")
+        det.calibrate([imgs[0]])
+        for _ in range(2):
+            for f in imgs:
+                det.detect(f)
+        for _ in range(args.ring_loop):
+            for f in imgs:
+                det.detect(f)
+        return None
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, load avg {os.getloadavg()}")
     print(f"python {platform.python_version()}, numpy {np.__version__}, opencv {cv2.__version__}, cv2 threads {cv2.getNumThreads()}")
     if args.baseline:
