@@ -251,10 +251,13 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     key = range_sign(geo)[:, None] * R  # grows with range along the laser ray
     kk = np.where(strong, key, np.inf)
     first = np.argmin(kk, axis=1)
-    has = np.isfinite(kk[np.arange(n), first])
-    pick = np.where(has, first, 0)
-    rows = np.arange(n)
-    pick_rho = np.where(has, R[rows, pick], np.nan)
+    # (X[rows, j] as a gather from the flat table: row r's j-th entry is r * width + j)
+    base = np.arange(n) * R.shape[1]
+    Rf, Af = R.ravel(), A.ravel()
+    has = np.isfinite(kk.ravel().take(base + first))
+    pick0 = np.where(has, first, 0)
+    pick = pick0
+    pick_rho = np.where(has, Rf.take(base + pick), np.nan)
     wi = geo.__dict__.setdefault("_dots_window", {})
     if window not in wi:
         wi[window] = _window_index(geo.phi_order, window)
@@ -263,11 +266,12 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
         near = valid & (np.abs(R - ref[:, None]) <= tol_px)
         an = np.where(near, A, -np.inf)
         best = np.argmax(an, axis=1)
-        ok = np.isfinite(an[rows, best])
-        pick = np.where(ok, best, np.where(has, first, 0))
-        prev, pick_rho = pick_rho, np.where(ok | has, R[rows, pick], np.nan)
-        if it + 1 < iterations and np.array_equal(prev, pick_rho, equal_nan=True):
+        ok = np.isfinite(an.ravel().take(base + best))
+        pick = np.where(ok, best, pick0)
+        prev, pick_rho = pick_rho, np.where(ok | has, Rf.take(base + pick), np.nan)
+        # (np.array_equal(prev, pick_rho, equal_nan=True))
+        if it + 1 < iterations and ((prev == pick_rho) | (np.isnan(prev) & np.isnan(pick_rho))).all():
             break  # a fixed point: a further pass would repeat this one exactly
-    amp = np.where(np.isfinite(pick_rho), A[rows, pick], -np.inf)
+    amp = np.where(np.isfinite(pick_rho), Af.take(base + pick), -np.inf)
     return pick_rho, amp
 

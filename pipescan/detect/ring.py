@@ -216,16 +216,21 @@ def fit_circle_ransac(pts: np.ndarray, order: np.ndarray, trials: int, thr: floa
     m = len(pts)
     i, j, k = _triplets(m, trials, seed)
     # (circle_through's arithmetic on contiguous coordinate arrays: the same values, without
-    # numpy's buffered iteration over strided columns)
+    # numpy's buffered iteration over strided columns; the three corners stacked as rows (a, b, c),
+    # each sum added in circle_through's order)
     x, y = np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
-    ii, jj, kk = order.take(i), order.take(j), order.take(k)
-    ax, ay, bx, by, cx, cy = x.take(ii), y.take(ii), x.take(jj), y.take(jj), x.take(kk), y.take(kk)
-    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    ijk = order.take(np.concatenate([i, j, k]))
+    X, Y = x.take(ijk).reshape(3, -1), y.take(ijk).reshape(3, -1)
+    Yd = Y[[1, 2, 0]] - Y[[2, 0, 1]]  # (by - cy, cy - ay, ay - by)
+    Xd = X[[2, 0, 1]] - X[[1, 2, 0]]  # (cx - bx, ax - cx, bx - ax)
+    p = X * Yd
+    d = 2 * (p[0] + p[1] + p[2])
+    S = X * X + Y * Y  # (a2, b2, c2)
+    qy, qx = S * Yd, S * Xd
     with np.errstate(divide="ignore", invalid="ignore"):
-        a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
-        ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
-        uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
-    rad = np.hypot(ax - ux, ay - uy)
+        ux = (qy[0] + qy[1] + qy[2]) / d
+        uy = (qx[0] + qx[1] + qx[2]) / d
+    rad = np.hypot(X[0] - ux, Y[0] - uy)
     good = np.isfinite(rad)
     if not good.all():
         ux, uy, rad = ux[good], uy[good], rad[good]
