@@ -215,10 +215,12 @@ def candidates(v: np.ndarray | None, geo, thr: float, n_keep: int, sep_px: float
     start = np.searchsorted(ce, np.arange(n))
     rank = np.arange(len(ce)) - start[ce]
     keep = rank < K
-    R = np.full((n, K), np.nan)
-    A = np.full((n, K), -np.inf)
-    R[ce[keep], rank[keep]] = cr[keep]
-    A[ce[keep], rank[keep]] = ca[keep]
+    fk = (ce * K + rank)[keep]  # (row, rank) in the flat (n, K) tables
+    R = np.full(n * K, np.nan)
+    A = np.full(n * K, -np.inf)
+    R[fk] = cr[keep]
+    A[fk] = ca[keep]
+    R, A = R.reshape(n, K), A.reshape(n, K)
     # non-maximum suppression: a maximum within sep_px of a stronger one of the same emitter is its shoulder
     # (only the pairs j < i: j is the stronger (sorted); laid out (pair, emitter), grouped by i,
     # so that the "any" over j is a reduceat over whole rows of emitters)

@@ -580,13 +580,15 @@ class RingDetector(Detector):
         Sy = np.bincount(es, ws * geo.band_y.take(sel, mode="wrap"), minlength=n)
         found = (pk > thr) & (S > cfg.min_dot_weight * max(thr - bg, 1e-12))
         fi = np.flatnonzero(found)  # S > 0 there
+        Sf = S[fi]
+        ux, uy = Sx[fi] / Sf, Sy[fi] / Sf
         uv = np.full((n, 2), np.nan)
-        uv[fi, 0] = Sx[fi] / S[fi]
-        uv[fi, 1] = Sy[fi] / S[fi]
+        uv[fi, 0] = ux
+        uv[fi, 1] = uy
         # a real dot is centred on its epipolar line; the tails of a neighbour's spot in the wedge
         # of a missing dot are not
-        dc = uv[fi] - geo.centre
-        off = np.abs(np.mod(np.arctan2(-dc[:, 1], dc[:, 0]) - geo.theta[fi] + np.pi, 2 * np.pi) - np.pi) * np.hypot(dc[:, 0], dc[:, 1])
+        dcx, dcy = ux - geo.centre[0], uy - geo.centre[1]
+        off = np.abs(np.mod(np.arctan2(-dcy, dcx) - geo.theta[fi] + np.pi, 2 * np.pi) - np.pi) * np.hypot(dcx, dcy)
         found[fi[~(off <= cfg.max_offset_px)]] = False
         # the symmetric tails of two neighbours are centred but faint next to a real dot
         if found.any():
