@@ -275,8 +275,8 @@ CATALOGUE: list[Bug] = [
         "ring-centroid-weights-raw",
         "ring: the threshold-subtracted centroid weights (raw values above threshold instead)",
         "pipescan/detect/ring.py",
-        "        wt = v[win] - T[ew]\n",
-        "        wt = np.where(v[win] > T[ew], v[win], 0.0)\n",
+        "        wt = v_sl[n_ring:] - T.take(ew, mode=\"wrap\")\n",
+        "        wt = np.where(v_sl[n_ring:] > T.take(ew, mode=\"wrap\"), v_sl[n_ring:], 0.0)\n",
         (f"{T_RP}::test_clean_isolated_dots_are_centred_on_their_truth",),
     ),
     Bug(
@@ -324,8 +324,8 @@ CATALOGUE: list[Bug] = [
         "claim-dot-centroid-0.05px",
         "Claims without a test: dot centroids (docs: < 0.05 px; test was < 0.1 px): every centroid 0.05 px off in u",
         "pipescan/detect/ring.py",
-        "        uv[fi, 0] = Sx[fi] / S[fi]\n",
-        "        uv[fi, 0] = Sx[fi] / S[fi] + 0.05\n",
+        "        uv[fi, 0] = ux\n",
+        "        uv[fi, 0] = ux + 0.05\n",
         (f"{T_RP}::test_clean_isolated_dots_are_centred_on_their_truth",),
     ),
 ]
