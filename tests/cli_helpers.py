@@ -10,12 +10,11 @@ into later tests), so the root logger's handlers and level are restored afterwar
 errors raise ``SystemExit``; its code is returned like a return value. The working folder and
 ``HOME`` are the caller's to set (``monkeypatch.chdir`` / ``monkeypatch.setenv``).
 
-Dr.Jit's LLVM: a fresh ``python -m pipescan.render`` points ``DRJIT_LIBLLVM_PATH`` at the pip LLVM
-(``backend.ensure_llvm_path``) when it selects the variant, which only works before drjit is
-imported. A refused config with ``backend.variant`` imports mitsuba without that (in prepare()),
-and in a shared test process every later LLVM kernel would then use the system's LLVM (here it
-aborts the process: "LLVM ERROR: Cannot select ... fmaximum"). So :func:`call_main` sets the path
-first, as the session's ``variant`` fixture would.
+Dr.Jit's LLVM: the system LLVM aborts Dr.Jit here ("LLVM ERROR: Cannot select ... fmaximum"), and
+a process keeps whichever LLVM drjit loaded first. Importing ``pipescan`` now points
+``DRJIT_LIBLLVM_PATH`` at the pip LLVM before anything can load drjit (a config naming
+``backend.variant`` made ``prepare()`` import mitsuba before the path was set: found by moving these
+tests in process); :func:`call_main` still sets it first, as the session's ``variant`` fixture would.
 """
 
 from __future__ import annotations
