@@ -13,7 +13,9 @@ prints, per case and detector: the fraction of frames read ``straight``, the wor
 fit model used (``cylinder`` where the tilt was significant, ``circle`` where it was taken as 0).
 Done when (issue 14): straight >= 95 %, |dD| <= 0.5 mm, |d offset| <= 0.5 mm, |d tilt| <= 0.2 deg.
 ``--reference-bore-mm 100`` calibrates ``beam-residual``'s range offset on the centred case as in a
-jig of known bore; ``--tof-only`` skips the camera renders.
+jig of known bore; ``--tof-only`` skips the camera renders. ``--cone-tilts 30 45`` renders a head
+with two cone angles (``ring_head.tilt_deg: [30, 45]``), whose two axial stations make the tilt
+observable (one cone, the default 30, cannot measure it: see ``fit_pipe_pose``).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ segments:
 
 
 def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
-                spp: int = 2, seed: int = 5, camera: bool = True):
+                spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2):
     """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`).
     ``camera=False``: the ToF ring only (the camera's detector is then not scored)."""
     from pipescan.dataset import load_run
@@ -48,14 +50,16 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
     o = offset_mm / 1e3 / math.sqrt(2)
     t = tilt_deg / math.sqrt(2)
     cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": seed,
-           "trajectory": {"start_m": 0.5, "spacing_m": 0.2, "max_frames": frames, "offset_m": [o, o], "tilt_deg": [t, t]},
-           "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": 30},
+           "trajectory": {"start_m": 0.5, "spacing_m": spacing_m, "max_frames": frames, "offset_m": [o, o], "tilt_deg": [t, t]},
+           "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": list(cone_tilts) if len(cone_tilts) > 1 else float(cone_tilts[0])},
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
            "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": "vl53l4cd"}}
     if not camera:
         for k in ("camera", "render", "sensor"):
             cfg.pop(k)
-    out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{'' if camera else '_tof'}"
+    cones = "" if len(cone_tilts) == 1 and cone_tilts[0] == 30 else "_c" + "-".join(f"{c:g}" for c in cone_tilts)
+    step = "" if spacing_m == 0.2 else f"_s{spacing_m:g}"
+    out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{cones}{step}{'' if camera else '_tof'}"
     run(prepare(cfg), out, progress=False)
     return load_run(out)
 
@@ -90,25 +94,27 @@ def main(argv=None) -> list:
     ap.add_argument("--walls", nargs="+", default=["polished_steel", "mill_scale_steel", "rusted_steel"])
     ap.add_argument("--out", default="out/accuracy_robustness")
     ap.add_argument("--tof-only", action="store_true", help="render and score the ToF ring only (minutes instead of an hour)")
+    ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")
     args = ap.parse_args(argv)
     root = Path(args.out)
     rows = []
-    print(f"{args.frames} frames per case, {args.width} x {args.height}, spp {args.spp}; errors are the worst over the frames")
+    print(f"{args.frames} frames per case, {args.width} x {args.height}, spp {args.spp}, cone tilts {args.cone_tilts} deg; errors are the worst over the frames")
     print("| wall | offset mm | tilt deg | detector | straight | dD mm | d offset mm | d tilt deg | model |")
     print("|---|---|---|---|---|---|---|---|---|")
     for wall in args.walls:
         t0 = time.perf_counter()
         cam = not args.tof_only
-        base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam)
+        base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts)
         dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
         if cam:
             dets["ring"].calibrate([f.camera for f in base])
         dets["beam-residual"].calibrate([f.tof for f in base], reference_diameter_mm=args.reference_bore_mm)
         systems = (("ring", "camera"), ("beam-residual", "tof")) if cam else (("beam-residual", "tof"),)
         for off, tilt in itertools.product(args.offsets, args.tilts):
-            frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp, camera=cam)
+            frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp, camera=cam,
+                                                                     cone_tilts=args.cone_tilts)
             for name, kind in systems:
                 s = score(dets[name], frames, kind, off, tilt)
                 rows.append({"wall": wall, "offset_mm": off, "tilt_deg": tilt, "detector": name, **s})

@@ -39,6 +39,16 @@ offset calibration measures it against a target at a known distance; here
 valid beam: the 1 mm range quantum dithers away in the mean, not in the median beam) minus the
 range a bore of ``D`` gives, ``(D / 2 - r0) / sin(tilt)``. One offset for the ring (the units are alike;
 the median over the ring is insensitive to the robot's offset in the jig, to first order).
+
+Per unit (``calibrate(..., per_unit=True)``). Each unit also has its own fixed bias (the presets'
+part-to-part ``bias_sigma_m``, fixed per serial), which one ring offset leaves in: in the 100 mm jig
+the VL53L4CD ring's per-beam mean errors scatter by 1.6-1.9 mm around the ring mean, against
+0.4-0.7 mm of frame-to-frame noise. With ``per_unit`` the jig measures each unit's own offset (the
+mean over the jig frames of its range minus the bore's), and ``range_offset_mm`` becomes a list, one
+per active beam. That is what ST's per-device offset calibration does. It is the default on a head
+with several cone angles (``per_unit=None``), where it is needed: a fixed pattern that differs
+between the rings reads as a tilt (about 1 degree here), and the bias itself differs by cone (the
+footprint on an oblique wall: 30 degree units read about 1.8 mm shorter than 45 degree ones).
 """
 
 from __future__ import annotations
@@ -70,7 +80,7 @@ _CLASS_CODE = {"valid": VALID, "missing": MISSING, "short": SHORT, "ignore": IGN
 class BeamResidualConfig(SectorThresholds):
     status_classes: dict
     no_return_atol_m: float
-    range_offset_mm: float = 0.0
+    range_offset_mm: float | tuple = 0.0
 
     def __post_init__(self):
         w = "detector 'beam-residual'"
@@ -80,8 +90,12 @@ class BeamResidualConfig(SectorThresholds):
         for f in ("tol_mm", "far_mm", "near_mm", "obstacle_mm"):
             if not getattr(self, f) > 0:
                 raise ConfigError(w, f, getattr(self, f), "a positive number of mm")
-        if not (isinstance(self.range_offset_mm, (int, float)) and math.isfinite(self.range_offset_mm) and abs(self.range_offset_mm) < 50):
-            raise ConfigError(w, "range_offset_mm", self.range_offset_mm, "a finite range offset in mm, |offset| < 50")
+        offs = self.range_offset_mm if isinstance(self.range_offset_mm, (list, tuple)) else (self.range_offset_mm,)
+        if not (offs and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) < 50 for v in offs)):
+            raise ConfigError(w, "range_offset_mm", self.range_offset_mm,
+                              "a finite range offset in mm, |offset| < 50, or a list of them (one per active beam)")
+        if isinstance(self.range_offset_mm, list):
+            object.__setattr__(self, "range_offset_mm", tuple(float(v) for v in self.range_offset_mm))
 
 
 class BeamResidualDetector(Detector):
@@ -97,8 +111,15 @@ class BeamResidualDetector(Detector):
         """The validated frame with the range offset taken out (and the no-return value moved with
         it, so that the no-return test is unchanged)."""
         f = validate_range_frame(frame)
-        off = self.config.range_offset_mm * 1e-3
-        if off:
+        off = self.config.range_offset_mm
+        if isinstance(off, tuple):  # one per unit (per active beam)
+            if len(off) != len(f["range_m"]):
+                raise ConfigError("detector 'beam-residual'", "range_offset_mm", f"{len(off)} per-unit offsets",
+                                  f"one per beam of the frame ({len(f['range_m'])}), as calibrated on this ring, or one number")
+            off = np.asarray(off, float) * 1e-3
+        else:
+            off = off * 1e-3
+        if np.any(off):
             f = dict(f, range_m=f["range_m"] - off, no_return=f["no_return"] - off)
         return f
 
@@ -158,7 +179,8 @@ class BeamResidualDetector(Detector):
         """The :class:`Detection` of one range frame. ``axis``: a pipe axis held from earlier frames
         (:func:`pipescan.detect.sectors.held_axis`), judged against instead of a fit."""
         f = self._frame(frame)
-        if axis is None and (f["status"] == "valid").all():  # the common straight frame: a quick test first
+        # the common straight frame: a quick test first (one cone: a two-station head always fits its tilt)
+        if axis is None and not f["ring"].multi_cone and (f["status"] == "valid").all():
             straight = self._straight_one(f["range_m"], f["no_return"], f["ring"])
             if straight is not None:
                 det = self._straight_detection(*straight, len(f["range_m"]), f["ring"], self._linear_offset(f["range_m"][None], f["phi"], f["ring"])[0])
@@ -238,7 +260,7 @@ class BeamResidualDetector(Detector):
             return []
         ring = parsed[0]["ring"]
         n = len(parsed[0]["range_m"])
-        if not all(p["ring"] is ring and len(p["range_m"]) == n for p in parsed):
+        if ring.multi_cone or not all(p["ring"] is ring and len(p["range_m"]) == n for p in parsed):
             return [self.detect(fr) for fr in frames]
         T = np.stack([p["range_m"] for p in parsed])
         allv = np.array([bool((p["status"] == "valid").all()) for p in parsed])
@@ -247,13 +269,18 @@ class BeamResidualDetector(Detector):
         return [self._straight_detection(float(D[i]), float(t_ref[i]), n, ring, off[i]) if fast[i] else self.detect(fr)
                 for i, fr in enumerate(frames)]
 
-    def calibrate(self, frames, reference_diameter_mm: float | None = None) -> None:
+    def calibrate(self, frames, reference_diameter_mm: float | None = None, per_unit: bool | None = None) -> None:
         """Set the nominal diameter and the thresholds from frames of a straight pipe; with
-        ``reference_diameter_mm`` (a pipe of known bore) first the range offset (module docstring)."""
+        ``reference_diameter_mm`` (a pipe of known bore) first the range offset (module docstring):
+        one for the ring, or with ``per_unit`` one per beam (None: per unit on a multi-cone head)."""
         frames = list(frames)
         if not frames:
             raise ConfigError("beam-residual calibrate", "frames", [], "at least one straight-pipe RangeFrame")
         offset = self._floor.range_offset_mm
+        if per_unit not in (None, True, False):
+            raise ConfigError("beam-residual calibrate", "per_unit", per_unit, "True, False or None (per unit on a multi-cone head)")
+        if per_unit and reference_diameter_mm is None:
+            raise ConfigError("beam-residual calibrate", "per_unit", per_unit, "per-unit offsets need the jig's reference_diameter_mm")
         if reference_diameter_mm is not None:
             if not (isinstance(reference_diameter_mm, (int, float)) and 0 < reference_diameter_mm < 2000):
                 raise ConfigError("beam-residual calibrate", "reference_diameter_mm", reference_diameter_mm, "a bore in mm, 0 < D < 2000")
@@ -264,13 +291,34 @@ class BeamResidualDetector(Detector):
                 ok = (f["status"] == "valid") & (np.abs(f["range_m"] - f["no_return"]) > self._floor.no_return_atol_m)
                 if ok.sum() < max(4, len(ok) // 2):
                     raise ConfigError("beam-residual calibrate", "frames", f"{int(ok.sum())} valid beams", "straight-pipe frames with valid returns")
+                if per_unit if per_unit is not None else ring.multi_cone:
+                    # each unit's error: its range minus the bore's (NaN where not valid)
+                    exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
+                    dt.append(np.where(ok, 1e3 * (f["range_m"] - exp), np.nan))
+                    continue
                 # a trimmed mean of every valid beam, not the median beam: the ranges come in whole
                 # millimetres, and the noise across the ring dithers their mean below the quantum
-                r = np.sort(f["range_m"][ok])
+                if ring.multi_cone:  # each beam's own expected range
+                    exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
+                    r, t_exp = np.sort(f["range_m"][ok] - exp[ok]), 0.0
+                else:
+                    r = np.sort(f["range_m"][ok])
+                    t_exp = (reference_diameter_mm / 2e3 - ring.radius_m) / math.sin(ring.alpha)
                 k = len(r) // 10
-                t_exp = (reference_diameter_mm / 2e3 - ring.radius_m) / math.sin(ring.alpha)
                 dt.append(1e3 * (float(r[k:len(r) - k].mean()) - t_exp))
-            offset = float(np.median(dt))
+            if np.ndim(dt[0]) == 1:
+                if len({len(d) for d in dt}) != 1:
+                    raise ConfigError("beam-residual calibrate", "frames", sorted({len(d) for d in dt}), "frames of one ring (one beam count)")
+                E = np.asarray(dt)
+                seen = np.isfinite(E).any(0)
+                # the mean over the frames (the noise dithers the 1 mm quantum); a unit never valid
+                # in the jig takes the ring's median offset
+                with np.errstate(all="ignore"):
+                    per = np.nanmean(np.where(seen, E, 0.0), axis=0)
+                per[~seen] = float(np.median(per[seen]))
+                offset = tuple(float(v) for v in per)
+            else:
+                offset = float(np.median(dt))
         self.config = dataclasses.replace(self._floor, range_offset_mm=offset)
         D, res = [], []
         for fr in frames:

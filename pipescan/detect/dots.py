@@ -97,10 +97,20 @@ def range_sign(geo) -> np.ndarray:
     return s
 
 
-def _window_index(order: np.ndarray, window: int) -> np.ndarray:
-    """(n, 2h+1) indices: row ``j`` holds emitter ``j``'s ``window`` circular neighbours in ``order``."""
+def _window_index(order: np.ndarray, window: int, cones: np.ndarray | None = None) -> np.ndarray:
+    """(n, 2h+1) indices: row ``j`` holds emitter ``j``'s ``window`` circular neighbours in ``order``.
+
+    ``cones`` (n,): each emitter's cone angle on a multi-cone head. Neighbours are then taken among
+    the emitters of the same cone only: the cones' dots lie on different circles in the image, and
+    each circle is continuous on its own."""
     n = len(order)
     h = max(1, window // 2)
+    if cones is not None and len(np.unique(cones)) > 1:
+        out = np.empty((n, 2 * h + 1), np.intp)
+        for c in np.unique(cones):
+            sub = order[cones[order] == c]  # this cone's emitters, in angle order
+            out[sub] = sub[(np.arange(len(sub))[:, None] + np.arange(-h, h + 1)[None, :]) % len(sub)]
+        return out
     pos = np.empty(n, np.intp)
     pos[order] = np.arange(n)
     return order[(pos[:, None] + np.arange(-h, h + 1)[None, :]) % n]
@@ -237,6 +247,35 @@ def candidates(v: np.ndarray | None, geo, thr: float, n_keep: int, sep_px: float
     return np.take_along_axis(R, o, 1), np.take_along_axis(A, o, 1)
 
 
+TAIL_MARGIN = 1.3
+
+
+def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.ndarray, tol_px: float) -> np.ndarray:
+    """(n, k) bool: candidates that are a neighbouring emitter's dot seen in this emitter's band.
+
+    On a multi-cone head the neighbours around the ring belong to the other cone, so their dots lie
+    at another image radius, and a bright (saturated) neighbour's tail crosses into this band there:
+    nearer along the ray than this emitter's own dot, so the first-hit rule would take it. A
+    candidate is such a tail when an emitter next to it around the ring (``order``: by angle) of
+    another cone (``cones``: each emitter's tilt) has a candidate within ``tol_px`` of the same
+    radius that stands ``TAIL_MARGIN`` times higher above the background (``A``: the excess): its own
+    dot, whose tail this is. This emitter's own dot is not masked by its tail in the neighbour's
+    band, which is fainter than it; a dot near its band's edge can leave a tail as bright as itself
+    in the next band (saturated dots are flat-topped), hence the margin, and the continuity pass
+    that follows settles those.
+    """
+    n = len(order)
+    pos = np.empty(n, np.intp)
+    pos[order] = np.arange(n)
+    tail = np.zeros(R.shape, bool)
+    for step in (-1, 1):
+        j = order[(pos + step) % n]
+        close = np.abs(R[:, :, None] - R[j][:, None, :]) <= tol_px  # NaN compares False
+        brighter = A[j][:, None, :] > TAIL_MARGIN * np.maximum(A[:, :, None], 0.0)
+        tail |= (close & brighter).any(2) & (cones[j] != cones)[:, None]
+    return tail
+
+
 def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, window: int, tol_px: float,
            iterations: int = 2):
     """Pick one candidate per emitter by first hit and continuity (module doc, steps 3-5).
@@ -247,6 +286,8 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     valid = np.isfinite(R)
     if not valid.any():
         return np.full(n, np.nan), np.full(n, -np.inf)
+    if geo.ring.multi_cone:
+        valid &= ~neighbour_tails(R, A - bg, geo.phi_order, geo.ring.tilts_deg, tol_px)
     ex = A - bg
     top = np.maximum.reduce(np.where(valid, ex, -np.inf).T, axis=0)  # (over the leading axis: whole rows at a time)
     strong = valid & (ex >= strong_rel * top[:, None])
@@ -262,7 +303,7 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     pick_rho = np.where(has, Rf.take(base + pick), np.nan)
     wi = geo.__dict__.setdefault("_dots_window", {})
     if window not in wi:
-        wi[window] = _window_index(geo.phi_order, window)
+        wi[window] = _window_index(geo.phi_order, window, geo.ring.tilts_deg if geo.ring.multi_cone else None)
     for it in range(iterations):
         ref = _circular_nanmedian(pick_rho, geo.phi_order, window, wi[window])
         near = valid & (np.abs(R - ref[:, None]) <= tol_px)

@@ -11,6 +11,14 @@ within ``tol_mm`` of it), which gives the diameter ``D = 2 (r0 + t0 sin(alpha))`
 residual is expressed as a *radial* wall displacement ``(t - t0) sin(alpha)`` in mm, the quantity a
 dent, an obstacle or an opening changes.
 
+A head with several cone angles (``ring_head.tilt_deg: [30, 45]``, ``alpha`` per beam) is several
+rings, each meeting the wall at its own axial station. Each ring is analysed on its own by the
+rules below (a feature reaches the stations at different times, so interleaved beams of two rings
+would look incoherent), and the results are combined (:func:`_combine_cones`): straight where every
+ring reads straight, else the most confident feature. The robot's pose is fitted to the points of
+all rings together, where the stations make its tilt observable (:func:`fit_pipe_pose`,
+``tilt_observable``).
+
 Pipe pose. Given each beam's wall point, :func:`analyse` also fits the pipe's axis and radius
 (:func:`fit_pipe_pose`) and, where that puts at least ``pose_min_gain_frac`` of the beams more on
 the wall than the bore centred on the robot, uses each point's radial deviation from the fitted
@@ -190,8 +198,10 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
     code : (n,) int or None
         ``VALID``, ``MISSING`` (no return / no dot), ``SHORT`` (closer than measurable) or
         ``IGNORE``; None means all valid.
-    r0, alpha : float
-        Ring radius (m) and beam tilt (rad).
+    r0 : float
+        Ring radius, m.
+    alpha : float or (n,) float
+        Beam tilt, rad; per beam for a head with several cone angles (module docstring).
     cfg : object
         Thresholds as attributes (see the module docstring and the presets).
     nominal_diameter_mm : float or None
@@ -219,6 +229,11 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
     ``sides``, ``runs`` (list of dicts), ``residual_mm`` (n,), ``beam_class`` (n,), ``t_ref_m``,
     and with ``points``: ``pose`` (the :func:`fit_pipe_pose` result, or None).
     """
+    if np.ndim(alpha) > 0:
+        a = np.asarray(alpha, float)
+        if np.ptp(a) > 0:
+            return _analyse_cones(phi, t, code, r0, a, cfg, nominal_diameter_mm, points, axis)
+        alpha = float(a[0])
     res = _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm, order, basis, points, axis)
     if axis is None and res["label"] == "t_junction" and str(res.get("reference", "")).startswith("pose"):
         flat = _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm, order, basis)
@@ -227,6 +242,70 @@ def analyse(phi, t, code, r0: float, alpha: float, cfg, nominal_diameter_mm=None
             flat["pose_ambiguous"] = f"bend_{flat['side']} on the robot axis, t_junction against the fitted pipe"
             return flat
     return res
+
+
+def _analyse_cones(phi, t, code, r0, alpha, cfg, nominal_diameter_mm, points, axis) -> dict:
+    """:func:`analyse` for a head with several cone angles (module docstring): each cone's ring
+    on its own, combined, and the pose fitted to every ring's points."""
+    n = len(t)
+    parts = []
+    for a in np.unique(alpha):
+        idx = np.flatnonzero(alpha == a)
+        sub = analyse(phi[idx], t[idx], None if code is None else code[idx], r0, float(a), cfg, nominal_diameter_mm,
+                      points=None if points is None else points[idx], axis=axis)
+        parts.append((idx, float(a), sub))
+    out = _combine_cones(parts, n)
+    if points is not None and getattr(cfg, "pose_fit", False) and "beam_class" in out:
+        valid = np.ones(n, bool) if code is None else code == VALID
+        valid &= np.isfinite(points).all(1)
+        pose = fit_pipe_pose(points, valid, phi, cfg, axis=axis, tilt_observable=axis is None)
+        out["pose"] = pose
+        if pose["ok"] and out["label"] == "straight":
+            out["diameter_mm"] = 2e3 * pose["radius_m"]  # the cylinder through every ring's points
+            out["reference"] = "pose"
+        elif not pose["ok"]:
+            out["pose_reason"] = pose["reason"]
+    return out
+
+
+def _combine_cones(parts, n) -> dict:
+    """One result from the rings of a multi-cone head, ``parts`` = [(beam indices, alpha, result)]:
+    ``straight`` where every ring that could judge reads straight; else the most confident feature
+    (ties: the farther station, the smaller alpha, which meets a feature first); ``unknown`` where
+    no ring could judge. Per-beam arrays are put back in the head's beam order, and each ring's
+    verdict is kept in ``cones``."""
+    judged = [p for p in parts if p[2]["label"] != "unknown"]
+    features = [p for p in judged if p[2]["label"] != "straight"]
+    if features:
+        idx, a, best = max(features, key=lambda p: (p[2]["confidence"], -p[1]))
+        out = dict(best)
+        same = [p[2] for p in features if p[2]["label"] == best["label"]]
+        if best["label"] == "t_junction":  # every open side any ring saw
+            order = ["left", "right", "up", "down"]
+            out["sides"] = tuple(sorted({s for r in same for s in r["sides"]}, key=order.index))
+    elif judged:
+        out = dict(max(judged, key=lambda p: p[2]["n_valid"])[2])
+        nv = sum(p[2]["n_valid"] for p in judged)
+        out["diameter_mm"] = sum(p[2]["diameter_mm"] * p[2]["n_valid"] for p in judged) / nv
+        out["confidence"] = min(p[2]["confidence"] for p in judged) * sum(len(p[0]) for p in judged) / n
+    else:
+        out = dict(parts[0][2])
+        out["reason"] = "; ".join(f"{np.degrees(a):g} deg cone: {r.get('reason')}" for _, a, r in parts)
+    out.pop("pose", None)
+    out["n_valid"] = sum(p[2]["n_valid"] for p in parts)
+    if all("beam_class" in p[2] for p in parts):
+        res = np.full(n, np.nan)
+        cls = np.full(n, NEUTRAL, dtype=np.int8)
+        for idx, _, r in parts:
+            res[idx], cls[idx] = r["residual_mm"], r["beam_class"]
+        out.update(residual_mm=res, beam_class=cls, n_ok=int(np.count_nonzero(cls == OK)))
+    else:
+        for k in ("residual_mm", "beam_class", "n_ok"):
+            out.pop(k, None)
+    out["cones"] = [{"tilt_deg": round(float(np.degrees(a)), 9), "n_beams": len(idx), "label": r["label"], "side": r["side"],
+                     "confidence": float(r["confidence"]), "diameter_mm": r["diameter_mm"], "distance_m": r["distance_m"],
+                     "reason": r.get("reason")} for idx, a, r in parts]
+    return out
 
 
 def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None, basis=None, points=None, axis=None) -> dict:
@@ -450,7 +529,7 @@ def to_detection(res: dict, **details):
     from .base import Detection
 
     d = {k: res[k] for k in ("runs", "n_valid") if k in res}
-    for k in ("reason", "reason_kind", "reference", "t_ref_m", "n_ok", "dent_depth_mm", "fourier", "pose_ambiguous", "pose_reason"):
+    for k in ("reason", "reason_kind", "reference", "t_ref_m", "n_ok", "dent_depth_mm", "fourier", "pose_ambiguous", "pose_reason", "cones"):
         if k in res and res[k] is not None:
             d[k] = res[k]
     if "beam_class" in res:
@@ -554,7 +633,8 @@ def _axis_distance(P, cy, cz, ay, az):
     return d, s, vy, vz
 
 
-def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_guess_m: float | None = None, axis=None) -> dict:
+def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_guess_m: float | None = None, axis=None,
+                  tilt_observable: bool = False) -> dict:
     """Robust cylinder fit to wall points: the pipe's axis and radius as the robot sees them.
 
     Model
@@ -584,7 +664,13 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
     drop out). Stage 2: the full cylinder (with the tilt prior) on the stage-1 inliers only, up to
     ``pose_iterations`` steps, so that points far along a branch cannot tilt the axis.
 
-    Model choice. With ``pose_fit_tilt`` false only the stage-1 circle is fitted. The tilted cylinder is kept only when its tilt is at least ``pose_tilt_k`` times
+    Two stations. A head with two cone angles puts its points at two stations ``x1``, ``x2``; their
+    apparent offsets ``c + a x1`` and ``c + a x2`` give the tilt to first order. With
+    ``tilt_observable`` the cylinder is always fitted and kept (the prior still applies, but the
+    data outweigh it: about 1 % bias at ``pose_noise_mm`` 0.5 and a 3 deg prior), with no
+    significance or station test: a tilt of 0.1 +- 0.15 deg is a measurement, not noise fitted.
+
+    Model choice. With ``pose_fit_tilt`` false (and one station) only the stage-1 circle is fitted. The tilted cylinder is kept only when its tilt is at least ``pose_tilt_k`` times
     its standard error and it does not move the bore at the station (``c + a x0``) by more than the
     inlier gate from the circle's; else the result is the stage-1 circle (``model: circle``: tilt
     taken as 0, the offset is the apparent one at the station, ``tilt_deg`` (0, 0)).
@@ -614,6 +700,9 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
         held radius (:func:`held_axis` gives it), replaces the refitted ``R`` where that moved by
         more than ``tol_mm`` while fewer than 90 % of the valid points lie on it (a feature's
         displaced wall, not a new bore; ``radius_held`` in the result).
+    tilt_observable : bool
+        The points lie at two or more axial stations (a multi-cone head): fit the tilt and keep it
+        (see "Two stations").
 
     Returns
     -------
@@ -697,7 +786,7 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
         cz += (c12 * b1 + c22 * b2 + c23 * b3) / det
         R += (c13 * b1 + c23 * b2 + c33 * b3) / det
     x1 = np.array([cy, cz, 0.0, 0.0, R])
-    if not cfg.pose_fit_tilt:
+    if not (cfg.pose_fit_tilt or tilt_observable):
         return _pose_result(x1, None, "circle", Q, iv, n, phi, gate, cfg)
     ay = az = 0.0
     M5 = np.ones((5, len(Q)))
@@ -738,6 +827,11 @@ def fit_pipe_pose(P: np.ndarray, valid: np.ndarray, phi: np.ndarray, cfg, r_gues
     tilt = float(np.rad2deg(np.arctan(np.hypot(ay, az))))
     if not np.isfinite(tilt_sigma):
         why = "ill-conditioned"
+    elif tilt_observable:
+        cyl = _pose_result(x, tilt_sigma, "cylinder", Q, iv, n, phi, gate, cfg)
+        if cyl["ok"]:
+            return cyl
+        why = cyl["reason"]
     elif moved > gate:
         why = f"the tilted fit moves the bore at the station by {moved * 1e3:.2f} mm"
     elif tilt < cfg.pose_tilt_k * tilt_sigma:
