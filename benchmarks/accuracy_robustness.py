@@ -15,7 +15,9 @@ Done when (issue 14): straight >= 95 %, |dD| <= 0.5 mm, |d offset| <= 0.5 mm, |d
 ``--reference-bore-mm 100`` calibrates ``beam-residual``'s range offset on the centred case as in a
 jig of known bore; ``--tof-only`` skips the camera renders. ``--cone-tilts 30 45`` renders a head
 with two cone angles (``ring_head.tilt_deg: [30, 45]``), whose two axial stations make the tilt
-observable (one cone, the default 30, cannot measure it: see ``fit_pipe_pose``).
+observable (one cone, the default 30, cannot measure it: see ``fit_pipe_pose``). ``--average-m 0.2``
+scores the pose averaged over that much straight pipe behind each frame (``PoseHold(average_m=)``),
+on the frames whose window is full (``--spacing-m`` sets the frame spacing, ``--frames`` the count).
 """
 
 from __future__ import annotations
@@ -38,7 +40,8 @@ segments:
 
 
 def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
-                spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2):
+                spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2,
+                tof_preset: str = "vl53l4cd"):
     """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`).
     ``camera=False``: the ToF ring only (the camera's detector is then not scored)."""
     from pipescan.dataset import load_run
@@ -53,24 +56,33 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
            "trajectory": {"start_m": 0.5, "spacing_m": spacing_m, "max_frames": frames, "offset_m": [o, o], "tilt_deg": [t, t]},
            "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": list(cone_tilts) if len(cone_tilts) > 1 else float(cone_tilts[0])},
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
-           "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": "vl53l4cd"}}
+           "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": tof_preset}}
     if not camera:
         for k in ("camera", "render", "sensor"):
             cfg.pop(k)
     cones = "" if len(cone_tilts) == 1 and cone_tilts[0] == 30 else "_c" + "-".join(f"{c:g}" for c in cone_tilts)
-    step = "" if spacing_m == 0.2 else f"_s{spacing_m:g}"
+    step = ("" if spacing_m == 0.2 else f"_s{spacing_m:g}") + ("" if tof_preset == "vl53l4cd" else f"_{tof_preset}")
     out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{cones}{step}{'' if camera else '_tof'}"
     run(prepare(cfg), out, progress=False)
     return load_run(out)
 
 
-def score(det, frames, kind: str, offset_mm: float, tilt_deg: float) -> dict:
-    """Fraction straight, worst |dD| (mm), worst |d offset| (mm), worst |d tilt| (deg), models."""
+def score(det, frames, kind: str, offset_mm: float, tilt_deg: float, average_m: float = 0.0) -> dict:
+    """Fraction straight, worst |dD| (mm), worst |d offset| (mm), worst |d tilt| (deg), models.
+    ``average_m``: the pose averaged over that much path (frames before the window fills are skipped)."""
+    from pipescan.detect.pose_hold import PoseHold
+
     o = offset_mm / math.sqrt(2)
     t = tilt_deg / math.sqrt(2)
     n_ok, dD, dO, dT, models = 0, 0.0, 0.0, 0.0, set()
+    hold = PoseHold(det, hold_m=max(1.0, average_m), average_m=average_m) if average_m > 0 else None
+    scored = []
     for f in frames:
-        d = det.detect(getattr(f, kind))
+        d = hold.detect(getattr(f, kind), f.s_m) if hold else det.detect(getattr(f, kind))
+        if hold and d.label == "straight" and d.details["pose_averaged"]["over_m"] < average_m - 1e-9:
+            continue
+        scored.append(d)
+    for d in scored:
         n_ok += d.label == "straight"
         dD = max(dD, abs(d.diameter_mm - 100.0) if d.diameter_mm is not None else math.inf)
         off = d.axis_offset_mm
@@ -78,7 +90,7 @@ def score(det, frames, kind: str, offset_mm: float, tilt_deg: float) -> dict:
         tl = d.axis_tilt_deg if d.axis_tilt_deg is not None else (0.0, 0.0)
         dT = max(dT, math.hypot(tl[0] - t, tl[1] - t))
         models.add(((d.details.get("pose") or {}).get("model")) or "linear")
-    return {"straight": n_ok / len(frames), "dD": dD, "dO": dO, "dT": dT, "models": "/".join(sorted(models))}
+    return {"straight": n_ok / max(len(scored), 1), "dD": dD, "dO": dO, "dT": dT, "models": "/".join(sorted(models)), "n": len(scored)}
 
 
 def main(argv=None) -> list:
@@ -94,6 +106,8 @@ def main(argv=None) -> list:
     ap.add_argument("--walls", nargs="+", default=["polished_steel", "mill_scale_steel", "rusted_steel"])
     ap.add_argument("--out", default="out/accuracy_robustness")
     ap.add_argument("--tof-only", action="store_true", help="render and score the ToF ring only (minutes instead of an hour)")
+    ap.add_argument("--spacing-m", type=float, default=0.2, help="frame spacing along the pipe, m")
+    ap.add_argument("--average-m", type=float, default=0.0, help="score the pose averaged over this much straight pipe (0: each frame's own)")
     ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")
@@ -106,7 +120,8 @@ def main(argv=None) -> list:
     for wall in args.walls:
         t0 = time.perf_counter()
         cam = not args.tof_only
-        base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts)
+        base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts,
+                           spacing_m=args.spacing_m)
         dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
         if cam:
             dets["ring"].calibrate([f.camera for f in base])
@@ -114,9 +129,9 @@ def main(argv=None) -> list:
         systems = (("ring", "camera"), ("beam-residual", "tof")) if cam else (("beam-residual", "tof"),)
         for off, tilt in itertools.product(args.offsets, args.tilts):
             frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp, camera=cam,
-                                                                     cone_tilts=args.cone_tilts)
+                                                                     cone_tilts=args.cone_tilts, spacing_m=args.spacing_m)
             for name, kind in systems:
-                s = score(dets[name], frames, kind, off, tilt)
+                s = score(dets[name], frames, kind, off, tilt, args.average_m)
                 rows.append({"wall": wall, "offset_mm": off, "tilt_deg": tilt, "detector": name, **s})
                 print(f"| {wall} | {off:g} | {tilt:g} | {name} | {100 * s['straight']:.0f} % | {s['dD']:.2f} | {s['dO']:.2f} | {s['dT']:.2f} | {s['models']} |", flush=True)
         print(f"({wall}: {time.perf_counter() - t0:.0f} s)")

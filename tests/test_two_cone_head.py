@@ -264,3 +264,43 @@ def test_a_saturated_neighbours_tail_is_not_taken_for_the_dot():
     # a neighbour of the same cone never masks (its dot is at the same radius as this one's)
     same = dots.neighbour_tails(both, amps, np.arange(3), np.array([30.0, 30.0, 30.0]), 2.0)
     assert not same.any()
+
+
+def test_pose_averaging_over_a_straight_run():
+    # 0.5 mm of range noise (a VL53L4CD's, without its 1 mm quantum) on a two-cone head: each
+    # frame's tilt scatters; the mean over 0.2 m of straight pipe (11 frames at 2 cm) scatters
+    # about sqrt(11) less, and a feature starts a new run
+    from pipescan.detect.pose_hold import PoseHold
+
+    det = make_detector("beam-residual")
+    det.calibrate([range_frame(PipeScene(R), HEAD, sigma_m=5e-4, seed=90 + k) for k in range(5)])
+    truth = np.array([1.0, -0.5])
+    sc = PipeScene(R, robot_offset_m=(0.002, 0.001), robot_tilt_deg=tuple(truth))
+    frames = [range_frame(sc, HEAD, sigma_m=5e-4, seed=s) for s in range(40)]
+    s_m = 0.02 * np.arange(40)
+    hold = PoseHold(det, average_m=0.2)
+    raw, avg = [], []
+    for fr, s in zip(frames, s_m):
+        d = hold.detect(fr, float(s))
+        assert d.label == "straight"
+        raw.append(np.array(d.details["pose_frame"]["tilt_deg"]) - truth)
+        avg.append(np.array(d.axis_tilt_deg) - truth)
+        assert d.details["pose_averaged"]["frames"] == min(len(raw), 11)
+    raw, avg = np.array(raw)[10:], np.array(avg)[10:]  # full windows
+    # the averaged error is the mean of the raw errors of its window (independent frames)
+    rms_raw, rms_avg = np.sqrt(np.mean(raw ** 2)), np.sqrt(np.mean(avg ** 2))
+    assert rms_avg < 0.5 * rms_raw and rms_avg < 0.1, (rms_raw, rms_avg)
+    # the offset is averaged too, and the held axis is the mean
+    d = hold.detect(frames[0], 0.8)
+    assert np.allclose(d.axis_offset_mm, (2.0, 1.0), atol=0.1)
+    assert hold.axis is not None and abs(hold.axis[2] - R) < 1e-4
+    # a feature clears the run: the next straight frame is its own mean
+    tee = PipeScene(R, robot_offset_m=(0.002, 0.001), robot_tilt_deg=tuple(truth), kind="tee", sides=("up",), feature_x_m=0.05)
+    assert hold.detect(range_frame(tee, HEAD, sigma_m=5e-4, seed=99), 0.82).label == "t_junction"
+    assert hold.detect(frames[1], 0.84).details["pose_averaged"]["frames"] == 1
+    # no path position: no mean
+    assert hold.detect(frames[2]).details["pose_averaged"]["frames"] == 1
+    with pytest.raises(ConfigError):
+        PoseHold(det, average_m=2.0)  # longer than hold_m
+    with pytest.raises(ConfigError):
+        PoseHold(det, average_m=-0.1)

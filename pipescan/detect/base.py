@@ -67,7 +67,8 @@ class Detection:
         The robot's tilt against the pipe axis, (yaw to the left, pitch nose down) in degrees, as
         ``trajectory.tilt_deg``. From one ring of beams it is only weakly observable (see
         :func:`pipescan.detect.sectors.fit_pipe_pose`): None where it was not fitted (the presets'
-        default) or not significant; else ``details['tilt_sigma_deg']`` is its standard error.
+        default) or not significant; else ``details['tilt_sigma_deg']`` is its standard error. A
+        head with two cone angles (``ring_head.tilt_deg: [30, 45]``) measures it on every frame.
     details : dict
         Method-specific debugging values (never needed to use the label).
     """

@@ -35,7 +35,11 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 2. Candidates: local maxima of the profile above the detection threshold; the ``candidates``
    strongest per emitter, after suppressing maxima within ``peak_window_px`` of a stronger one.
 3. Initial pick: the strong candidate (>= ``strong_rel`` x that emitter's strongest) of least range.
-4. Reference: circular running median of the picked radii over ``window`` emitters in angle order.
+   On a head with several cone angles, first drop the candidates that are a neighbour's dot seen
+   in this band (:func:`neighbour_tails`): the cones' dots lie on different image circles, and a
+   neighbour of the other cone whose dot lies nearer along this ray would win the first hit.
+4. Reference: circular running median of the picked radii over ``window`` emitters in angle order
+   (on a multi-cone head over the emitters of the same cone: each cone's circle is smooth alone).
 5. Final pick: the strongest candidate within ``continuity_px`` of the reference; where there is
    none (the wall steps: an opening), the initial pick stands.
 """
