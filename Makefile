@@ -34,7 +34,7 @@ study: $(STAMP)
 # slowest tests are listed at the end, so a CI log shows where its minutes went
 TEST_JOBS ?= $(shell $(PYTHON) -c 'import os; print(max(1, min(4, len(os.sched_getaffinity(0)))))' 2>/dev/null || echo 2)
 test: $(STAMP)
-	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadgroup --durations=15
+	$(PY) -m pytest -q -rsx -n $(TEST_JOBS) --dist loadgroup --durations=15
 
 # the long randomized and stress tests (more hypothesis examples, 200 stress runs): by hand
 test-thorough: $(STAMP)

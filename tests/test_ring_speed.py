@@ -174,7 +174,7 @@ def _image_hash(frames) -> str:
     return h.hexdigest()[:16]
 
 
-def rendered_records(root) -> dict:
+def rendered_records(root, cases=RENDERED_CASES) -> dict:
     import importlib.util
     from pathlib import Path
 
@@ -182,7 +182,7 @@ def rendered_records(root) -> dict:
     acc = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(acc)
     out = {}
-    for wall, off, tilt in RENDERED_CASES:
+    for wall, off, tilt in cases:
         base = acc.render_case(Path(root), wall, 0.0, 0.0, frames=2)
         case = base if off == 0 and tilt == 0 else acc.render_case(Path(root), wall, off, tilt, frames=2)
         det = make_detector("ring")
@@ -210,10 +210,22 @@ RENDERED = {
 
 @pytest.mark.slow
 def test_outputs_unchanged_on_rendered_frames(tmp_path):
-    got = rendered_records(tmp_path)
-    for wall, off, tilt in RENDERED_CASES:
-        if got[(wall, off, tilt, "hash")] != RENDERED[(wall, off, tilt, "hash")]:
-            pytest.skip(f"the renderer's pixels changed ({wall}): regenerate the fingerprints (this file's __main__ with --rendered) with the detector before your change")
+    # Mitsuba's light tracer adds its splats to the film with parallel float32 atomics, in an order
+    # that varies from run to run: the same seed gives radiance that differs by a few ULP (measured
+    # 2026-12-17: 1290 of 230 400 values, at most 4e-7 relative, in 1 of 4 renders of one frame),
+    # and now and then that moves one pixel's sampled shot noise by a count. (A `make test` run
+    # skipped here once in 8.) So a case whose pixels differ is rendered again, twice at most,
+    # before its fingerprints are called stale.
+    got = rendered_records(tmp_path / "0")
+    stale = []
+    for attempt in range(3):
+        stale = [c for c in RENDERED_CASES if got[(*c, "hash")] != RENDERED[(*c, "hash")]]
+        if not stale or attempt == 2:
+            break
+        got.update(rendered_records(tmp_path / str(attempt + 1), stale))
+    if stale:
+        pytest.skip(f"the renderer's pixels changed ({[c[0] for c in stale]}, in 3 renders each): regenerate the fingerprints "
+                    "(this file's __main__ with --rendered) with the detector before your change")
     for key, want in RENDERED.items():
         if key[-1] != "hash":
             _same(got[key], want, key)

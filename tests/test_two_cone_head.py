@@ -230,8 +230,8 @@ def test_per_unit_offsets_refuse_another_ring():
         det.detect(other)
     assert "range_offset_mm" in str(e.value) and "64" in str(e.value)
     with pytest.raises(ConfigError) as e:
-        make_detector("beam-residual").calibrate(jig, per_unit=True)
-    assert "reference_diameter_mm" in str(e.value)
+        make_detector("beam-residual").calibrate(jig, per_unit="yes")
+    assert "per_unit" in str(e.value)
     with pytest.raises(ConfigError):
         make_detector("beam-residual", range_offset_mm=[1.0, float("nan")])
 
@@ -304,3 +304,40 @@ def test_pose_averaging_over_a_straight_run():
         PoseHold(det, average_m=2.0)  # longer than hold_m
     with pytest.raises(ConfigError):
         PoseHold(det, average_m=-0.1)
+
+
+def test_relative_unit_calibration_without_a_jig():
+    # calibrated on a run's straight frames (no known bore, as evaluate does), the robot off centre
+    # and tilted there: the units are made to agree on one cylinder. Everything in their biases
+    # but a pattern that looks like a pose (and a common shift) is measured; that part cannot be
+    # told from the robot's pose without a jig, and stays in the pose as a fixed error
+    g = np.random.default_rng(1)
+    sign = np.where(HEAD.tilts_deg == 30, -1.0, 1.0)
+    bias = g.normal(0.0, 1.7e-3, HEAD.n) + 0.9e-3 * sign
+    posed = PipeScene(R, robot_offset_m=(0.002, -0.001), robot_tilt_deg=(0.7, 0.3))
+    cal = [_biased(range_frame(posed, HEAD, sigma_m=5e-4, seed=s), bias) for s in range(20)]
+    det = make_detector("beam-residual")
+    det.calibrate(cal)  # per unit, relative: the default on a two-cone head
+    off = np.asarray(det.config.range_offset_mm) * 1e-3
+    assert off.shape == (HEAD.n,)
+    # off - bias = a common shift + the range change of a small pose change, by hand: a beam
+    # tilted alpha whose hit lies x ahead, radial unit u, reads a shift c and slope a of the axis
+    # as -(u . (c + a x)) / sin(alpha) of range
+    _, P = wall_points(PipeScene(R), HEAD)
+    u, sa, x = HEAD.radial(), np.sin(HEAD.alpha), P[:, 0]
+    B = np.stack([np.ones(HEAD.n), -u[:, 1] / sa, -u[:, 2] / sa, -u[:, 1] * x / sa, -u[:, 2] * x / sa], 1)
+    d = off - bias
+    left = d - B @ np.linalg.lstsq(B, d, rcond=None)[0]
+    assert np.std(left) < 0.2e-3, np.std(left)  # 20 frames of 0.5 mm noise: about 0.11 mm a unit
+    # every frame straight, on the bore within 0.3 mm, with a noise floor like the jig's
+    one = make_detector("beam-residual")
+    one.calibrate(cal, per_unit=False)
+    labels = []
+    for s in range(10):
+        fr = _biased(range_frame(PipeScene(R, robot_tilt_deg=(-1.0, 0.5)), HEAD, sigma_m=5e-4, seed=200 + s), bias)
+        dd = det.detect(fr)
+        assert dd.label == "straight" and abs(dd.diameter_mm - 100.0) < 0.3
+        labels.append(one.detect(fr).label)
+    assert det.calibration["sigma_mm"] < 0.3 * one.calibration["sigma_mm"]
+    # one offset for the ring leaves the 1.8 mm step between the cones: not straight
+    assert labels.count("straight") < 5, labels

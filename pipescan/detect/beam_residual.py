@@ -49,6 +49,10 @@ per active beam. That is what ST's per-device offset calibration does. It is the
 with several cone angles (``per_unit=None``), where it is needed: a fixed pattern that differs
 between the rings reads as a tilt (about 1 degree here), and the bias itself differs by cone (the
 footprint on an oblique wall: 30 degree units read about 1.8 mm shorter than 45 degree ones).
+Without a jig (``calibrate(frames)`` on a run's straight frames, as ``pipescan.evaluate`` does) a
+multi-cone head is calibrated *relative*: each unit's offset is its mean range residual against the
+cylinder fitted to each frame's hit points (so the robot's pose in those frames is fitted out, not
+taken into the offsets), and the bore stays the ring's mean, biased as one offset leaves it.
 """
 
 from __future__ import annotations
@@ -70,6 +74,7 @@ from .sectors import (
     SectorThresholds,
     analyse,
     calibrated,
+    fit_pipe_pose,
     to_detection,
 )
 
@@ -198,7 +203,10 @@ class BeamResidualDetector(Detector):
         cfg = self.config
         lo, hi = float(r.min()), float(r.max())
         atol = cfg.no_return_atol_m
-        if lo <= 0 or (lo - atol <= no_return <= hi + atol and np.abs(r - no_return).min() <= atol):
+        if np.ndim(no_return):  # per-unit offsets moved each beam's no-return value
+            if lo <= 0 or (np.abs(r - no_return) <= atol).any():
+                return None
+        elif lo <= 0 or (lo - atol <= no_return <= hi + atol and np.abs(r - no_return).min() <= atol):
             return None
         sa = math.sin(ring.alpha)
         tol_t = cfg.tol_mm * 1e-3 / sa
@@ -218,7 +226,8 @@ class BeamResidualDetector(Detector):
         """Which frames (rows of T, (K, n) ranges) are plainly straight: every beam valid, on the wall
         and within ``tol_mm`` of a common wall distance (sectors' rule 6). Returns (mask, D_mm, t_ref)."""
         cfg = self.config
-        allv = allv & ~(np.abs(T - NR[:, None]) <= cfg.no_return_atol_m).any(1) & (T.min(1) > 0)
+        NR = NR if NR.ndim == 2 else NR[:, None]  # (K, n) with per-unit offsets, else one per frame
+        allv = allv & ~(np.abs(T - NR) <= cfg.no_return_atol_m).any(1) & (T.min(1) > 0)
         sa = np.sin(ring.alpha)
         med = np.median(T, axis=1)
         tol_t = cfg.tol_mm * 1e-3 / sa
@@ -269,18 +278,55 @@ class BeamResidualDetector(Detector):
         return [self._straight_detection(float(D[i]), float(t_ref[i]), n, ring, off[i]) if fast[i] else self.detect(fr)
                 for i, fr in enumerate(frames)]
 
+    def _relative_unit_offsets(self, frames, passes: int = 2) -> tuple:
+        """Per-unit offsets (mm) from straight frames without a known bore: each unit's mean range
+        residual against the cylinder fitted to each frame's hit points (module docstring)."""
+        base = self._floor.range_offset_mm
+        parsed = [validate_range_frame(fr) for fr in frames]
+        n = len(parsed[0]["range_m"])
+        if any(len(f["range_m"]) != n for f in parsed):
+            raise ConfigError("beam-residual calibrate", "frames", sorted({len(f["range_m"]) for f in parsed}), "frames of one ring (one beam count)")
+        off = np.full(n, float(base)) if not isinstance(base, tuple) else np.asarray(base, float)
+        for _ in range(passes):
+            self.config = dataclasses.replace(self._floor, range_offset_mm=tuple(float(v) for v in off))
+            # the frames are straight pipe by contract: wide gates, so that a unit far off (what is
+            # being calibrated) stays in the fit's data instead of failing its inlier guard
+            fit_cfg = dataclasses.replace(self.config, pose_gate_mm=max(self.config.pose_gate_mm, 6.0),
+                                          pose_init_gate_mm=max(self.config.pose_init_gate_mm, 12.0))
+            E = []
+            for fr in frames:
+                f = self._frame(fr)
+                code = self.codes(f)
+                valid = np.ones(n, bool) if code is None else code == VALID
+                pose = fit_pipe_pose(self.hit_points(f, code), valid, f["phi"], fit_cfg, tilt_observable=f["ring"].multi_cone)
+                if pose["ok"]:
+                    # a radial residual r along a beam tilted alpha is a range error r / sin(alpha)
+                    # (every valid unit, inlier or not: a unit far off is what this corrects)
+                    E.append(pose["residual_mm"] / np.sin(f["ring"].alpha))
+            if not E:
+                raise ConfigError("beam-residual calibrate", "frames", "no frame with a fitted pipe", "straight-pipe frames")
+            E = np.asarray(E)
+            seen = np.isfinite(E).any(0)
+            with np.errstate(all="ignore"):
+                step = np.where(seen, np.nanmean(np.where(np.isfinite(E), E, np.nan), axis=0), 0.0)
+            off = off + np.nan_to_num(step)
+        self.config = self._floor
+        return tuple(float(v) for v in off)
+
     def calibrate(self, frames, reference_diameter_mm: float | None = None, per_unit: bool | None = None) -> None:
         """Set the nominal diameter and the thresholds from frames of a straight pipe; with
         ``reference_diameter_mm`` (a pipe of known bore) first the range offset (module docstring):
-        one for the ring, or with ``per_unit`` one per beam (None: per unit on a multi-cone head)."""
+        one for the ring, or with ``per_unit`` one per beam (None: per unit on a multi-cone head);
+        per unit without a known bore, relative offsets (the units made to agree on one cylinder)."""
         frames = list(frames)
         if not frames:
             raise ConfigError("beam-residual calibrate", "frames", [], "at least one straight-pipe RangeFrame")
         offset = self._floor.range_offset_mm
         if per_unit not in (None, True, False):
             raise ConfigError("beam-residual calibrate", "per_unit", per_unit, "True, False or None (per unit on a multi-cone head)")
-        if per_unit and reference_diameter_mm is None:
-            raise ConfigError("beam-residual calibrate", "per_unit", per_unit, "per-unit offsets need the jig's reference_diameter_mm")
+        unit = per_unit if per_unit is not None else validate_range_frame(frames[0])["ring"].multi_cone
+        if reference_diameter_mm is None and unit:
+            offset = self._relative_unit_offsets(frames)
         if reference_diameter_mm is not None:
             if not (isinstance(reference_diameter_mm, (int, float)) and 0 < reference_diameter_mm < 2000):
                 raise ConfigError("beam-residual calibrate", "reference_diameter_mm", reference_diameter_mm, "a bore in mm, 0 < D < 2000")
@@ -291,7 +337,7 @@ class BeamResidualDetector(Detector):
                 ok = (f["status"] == "valid") & (np.abs(f["range_m"] - f["no_return"]) > self._floor.no_return_atol_m)
                 if ok.sum() < max(4, len(ok) // 2):
                     raise ConfigError("beam-residual calibrate", "frames", f"{int(ok.sum())} valid beams", "straight-pipe frames with valid returns")
-                if per_unit if per_unit is not None else ring.multi_cone:
+                if unit:
                     # each unit's error: its range minus the bore's (NaN where not valid)
                     exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
                     dt.append(np.where(ok, 1e3 * (f["range_m"] - exp), np.nan))
