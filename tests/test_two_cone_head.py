@@ -341,3 +341,24 @@ def test_relative_unit_calibration_without_a_jig():
     assert det.calibration["sigma_mm"] < 0.3 * one.calibration["sigma_mm"]
     # one offset for the ring leaves the 1.8 mm step between the cones: not straight
     assert labels.count("straight") < 5, labels
+
+
+def _quantised(frame, q=1e-3):
+    """Ranges in whole ``q`` steps, as a VL53L4CD reports them, with the preset's resolution in meta."""
+    t = dict(frame.table, range_m=np.round(frame.table["range_m"] / q) * q)
+    meta = dict(frame.meta, preset_config={"firmware": {"range_resolution_m": q}})
+    return type(frame)(t, meta)
+
+
+def test_per_unit_thresholds_keep_the_range_quantum():
+    # a quiet wall (0.05 mm of noise) and whole millimetres: the jig frames repeat one rounding per
+    # unit, so their residuals after per-unit offsets are nearly zero, but another pose rounds each
+    # unit differently (uniform, +-0.5 mm). The thresholds keep that quantum's scatter
+    jig = [_quantised(range_frame(PipeScene(R), HEAD, sigma_m=5e-5, seed=s)) for s in range(3)]
+    det = make_detector("beam-residual")
+    det.calibrate(jig, reference_diameter_mm=100)
+    q_sigma = 1.0 * math.sin(math.radians(45)) / math.sqrt(12)  # mm, by hand
+    assert det.calibration["sigma_mm"] >= q_sigma - 1e-12
+    moved = [PipeScene(R, robot_offset_m=(0.005 * math.cos(a), 0.005 * math.sin(a)), robot_tilt_deg=(1.0, -1.0)) for a in (0.3, 1.9, 4.0)]
+    labels = [det.detect(_quantised(range_frame(sc, HEAD, sigma_m=5e-5, seed=7))).label for sc in moved]
+    assert labels == ["straight"] * 3, labels

@@ -374,7 +374,19 @@ class BeamResidualDetector(Detector):
             D.append(r["diameter_mm"])
             res.append(r["residual_mm"])
         floor = dataclasses.replace(self._floor, range_offset_mm=offset)
-        self.config, sigma = calibrated(floor, D, res, len(frames))
+        min_sigma = 0.0
+        if isinstance(offset, tuple):
+            # per-unit offsets fitted to these very frames take their residuals with them: the
+            # scatter left is too small by sqrt((F - 1) / F), and where the noise is below the range
+            # quantum (a diffuse wall, whole millimetres) frames of one pose repeat the same rounding,
+            # which another pose does not: the floor is the quantum's uniform error, q sin(alpha) / sqrt(12)
+            f0 = validate_range_frame(frames[0])
+            q = ((frames[0].meta.get("preset_config") or {}).get("firmware") or {}).get("range_resolution_m") or 0.0
+            F = len(frames)
+            D_sig = 1.4826 * float(np.median(np.abs(np.concatenate([np.asarray(r)[np.isfinite(r)] for r in res]))))
+            min_sigma = max(D_sig * np.sqrt(F / max(F - 1, 1)) if F > 1 else 0.0,
+                            1e3 * float(q) * float(np.max(np.sin(f0["ring"].alpha))) / np.sqrt(12.0))
+        self.config, sigma = calibrated(floor, D, res, len(frames), min_sigma_mm=min_sigma)
         self.calibration = {"sigma_mm": sigma, "diameter_mm": float(np.median(D)), "n_frames": len(frames),
                             "range_offset_mm": offset, "reference_diameter_mm": reference_diameter_mm}
 
