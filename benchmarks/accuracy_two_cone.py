@@ -1,0 +1,111 @@
+"""The two-cone ring head's ToF figures in docs/detectors.md ("Two cone angles", "Per-unit ToF offsets").
+
+Run by hand:
+  .venv/bin/python benchmarks/accuracy_two_cone.py spread [--cones 30 45] [--wall mill_scale_steel] [--preset vl53l4cd]
+  .venv/bin/python benchmarks/accuracy_two_cone.py elbow  [--cones 30 45] [--beams 127]
+
+``spread``: a straight 100 mm pipe, ToF only, 20 frames 5 cm apart per pose (offset 0 / 2 / 5 mm
+split between left and up, tilt 0 / 1 / 2 degrees split between yaw and pitch, as
+``accuracy_robustness.py`` moves the robot). ``beam-residual`` is calibrated per unit on the first 5
+centred frames as in a jig of known bore (``reference_diameter_mm=100``); for each pose it prints
+how many frames read straight, the tilt's bias (the mean error) and its spread (the standard
+deviation over the frames) per axis, the same for the offset, the reported ``tilt_sigma_deg`` and
+the mean diameter error. ``--preset ideal`` gives the geometry's own error (exact ranges).
+
+``elbow``: the 45 degree left elbow scene (``elbow_left_45``), ToF only, 40 frames 2 cm apart,
+``beam-residual`` calibrated on the first 8 straight frames three ways (one offset with the jig,
+per unit with the jig, and the default: per unit and relative on a multi-cone head, no jig) and
+run through ``PoseHold`` as ``evaluate`` does; it prints each frame that is not straight-and-read-
+straight, with the segment it is in (``~``: the elbow starts within 8 cm).
+
+Renders go to ``out/accuracy_two_cone`` (kept: a second run only scores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+import accuracy_robustness as ar  # noqa: E402
+
+
+def spread(args) -> None:
+    from pipescan.detect import make_detector
+
+    root = Path(args.out)
+    kw = dict(camera=False, cone_tilts=tuple(args.cones), spacing_m=0.05, tof_preset=args.preset)
+    base = ar.render_case(root, args.wall, 0.0, 0.0, 20, **kw)
+    det = make_detector("beam-residual")
+    det.calibrate([f.tof for f in base[:5]], reference_diameter_mm=100)
+    for off, tilt in ((0, 0), (2, 1), (5, 2)):
+        frames = base if off == 0 and tilt == 0 else ar.render_case(root, args.wall, off, tilt, 20, **kw)
+        o, t = off / math.sqrt(2), tilt / math.sqrt(2)
+        T, O, S, D, n_st = [], [], [], [], 0
+        for f in frames:
+            d = det.detect(f.tof)
+            n_st += d.label == "straight"
+            D.append(d.diameter_mm - 100.0)
+            T.append(np.array(d.axis_tilt_deg) - t if d.axis_tilt_deg is not None else [np.nan, np.nan])
+            O.append(np.array(d.axis_offset_mm) - o)
+            S.append(d.details.get("tilt_sigma_deg", np.nan))
+        T, O = np.array(T), np.array(O)
+        print(f"cones {args.cones} {args.wall} {args.preset}: offset {off} mm, tilt {tilt} deg: straight {n_st}/{len(frames)}; "
+              f"tilt bias ({np.nanmean(T[:, 0]):.2f}, {np.nanmean(T[:, 1]):.2f}) sd ({np.nanstd(T[:, 0]):.2f}, {np.nanstd(T[:, 1]):.2f}) deg; "
+              f"offset bias ({O[:, 0].mean():.2f}, {O[:, 1].mean():.2f}) sd ({O[:, 0].std():.2f}, {O[:, 1].std():.2f}) mm; "
+              f"reported sigma {np.nanmedian(S):.2f} deg; dD {np.mean(D):.2f} mm", flush=True)
+
+
+def elbow(args) -> None:
+    from pipescan.dataset import load_run
+    from pipescan.detect import make_detector
+    from pipescan.detect.pose_hold import PoseHold
+    from pipescan.render import prepare, run
+
+    cones = [float(c) for c in args.cones]
+    out = Path(args.out) / f"elbow_left_45_{args.beams}_{'-'.join(f'{c:g}' for c in cones)}"
+    cfg = {"network": "elbow_left_45", "chord_tol_mm": 0.5, "seed": 2,
+           "trajectory": {"start_m": 0.3, "spacing_m": 0.02, "max_frames": 40},
+           "ring_head": {"count": args.beams, "radius_m": 0.015, "tilt_deg": cones if len(cones) > 1 else cones[0]},
+           "tof": {"preset": "vl53l4cd"}}
+    if not (out / "manifest.json").exists():
+        run(prepare(cfg), out, progress=False)
+    frames = load_run(out)
+    seg = [f.truth["segment_kind"] + ("~" if f.truth["distance_to_next_m"] is not None and f.truth["distance_to_next_m"] <= 0.08 else "")
+           for f in frames]
+    cal = [f.tof for f, s in zip(frames, seg) if s == "straight"][:8]
+    bore = 1e3 * frames[0].truth["diameter_m"]
+    for name, kw in (("one offset, jig", dict(reference_diameter_mm=bore, per_unit=False)),
+                     ("per unit, jig", dict(reference_diameter_mm=bore, per_unit=True)),
+                     ("default (no jig)", {})):
+        det = make_detector("beam-residual")
+        det.calibrate(cal, **kw)
+        hold = PoseHold(det)
+        rows = []
+        for f, s in zip(frames, seg):
+            d = hold.detect(f.tof, f.s_m)
+            if s != "straight" or d.label != "straight":
+                rows.append(f"{f.s_m:.2f} m {s}: {d.label}{'' if d.side is None else ' ' + d.side}")
+        print(f"cones {cones}, {args.beams} beams, {name}: sigma {det.calibration['sigma_mm']:.2f} mm, tol {det.config.tol_mm:.2f} mm")
+        for r in rows:
+            print("   ", r)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["spread", "elbow"])
+    ap.add_argument("--cones", type=float, nargs="+", default=[30.0, 45.0])
+    ap.add_argument("--wall", default="mill_scale_steel")
+    ap.add_argument("--preset", default="vl53l4cd")
+    ap.add_argument("--beams", type=int, default=127)
+    ap.add_argument("--out", default="out/accuracy_two_cone")
+    args = ap.parse_args(argv)
+    (spread if args.what == "spread" else elbow)(args)
+
+
+if __name__ == "__main__":
+    main()
