@@ -18,6 +18,13 @@ per unit with the jig, and the default: per unit and relative on a multi-cone he
 run through ``PoseHold`` as ``evaluate`` does; it prints each frame that is not straight-and-read-
 straight, with the segment it is in (``~``: the elbow starts within 8 cm).
 
+``dots``: where ``ring``'s tilt error on rendered frames comes from. A straight 100 mm mill-scale
+pipe, 640 x 480, 2 frames per pose (centred, for the calibration; 5 mm off; tilted 2 degrees),
+rendered with ``--power-mw`` of laser, the ``--sensor`` preset and ``--max-depth`` (2: direct
+light only). It prints each frame's tilt error and, for the first frame of each pose, how far the
+found dot centroids lie from the projection of their true wall points (radial and tangential mean
+and sd, px) and the first harmonic of the radial error around each cone's ring.
+
 Renders go to ``out/accuracy_two_cone`` (kept: a second run only scores).
 """
 
@@ -95,16 +102,73 @@ def elbow(args) -> None:
             print("   ", r)
 
 
+def dots(args) -> None:
+    from pipescan.dataset import load_run
+    from pipescan.detect import make_detector
+    from pipescan.detect.synthetic import PipeScene, wall_points
+    from pipescan.render import prepare, run
+
+    cones = [float(c) for c in args.cones]
+    root = Path(args.out) / f"dots_{'-'.join(f'{c:g}' for c in cones)}_{args.power_mw:g}mW_{args.sensor}_d{args.max_depth}"
+    root.mkdir(parents=True, exist_ok=True)
+    spec = root / "straight.yaml"
+    spec.write_text(ar.SPEC.format(wall="mill_scale_steel"))
+
+    def case(off, tilt):
+        out = root / f"o{off:g}_t{tilt:g}"
+        if not (out / "manifest.json").exists():
+            o, t = off / 1e3 / math.sqrt(2), tilt / math.sqrt(2)
+            cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 5,
+                   "trajectory": {"start_m": 0.5, "spacing_m": 0.2, "max_frames": 2, "offset_m": [o, o], "tilt_deg": [t, t]},
+                   "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": cones if len(cones) > 1 else cones[0]},
+                   "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": 640, "height": 480},
+                   "laser": {"power_mW": args.power_mw}, "render": {"spp": 2, "max_depth": args.max_depth},
+                   "sensor": {"preset": args.sensor}}
+            run(prepare(cfg), out, progress=False)
+        return load_run(out)
+
+    det = make_detector("ring")
+    det.calibrate([f.camera for f in case(0, 0)])
+    for off, tilt in ((0, 0), (5, 0), (0, 2)):
+        o, t = off / math.sqrt(2), tilt / math.sqrt(2)
+        for i, f in enumerate(case(off, tilt)):
+            d = det.detect(f.camera)
+            err = None if d.axis_tilt_deg is None else np.round(np.array(d.axis_tilt_deg) - t, 3).tolist()
+            line = f"{root.name}: offset {off} mm, tilt {tilt} deg, frame {i}: {d.label}, tilt error {err} deg"
+            if i == 0:
+                m = det.measure(f.camera)
+                geo = m["geometry"]
+                head = geo.ring
+                _, P = wall_points(PipeScene(0.05, robot_offset_m=(o / 1e3, o / 1e3), robot_tilt_deg=(t, t)), head)
+                truth = geo.project(P)
+                dv = m["uv"] - truth
+                ok = np.isfinite(dv).all(1)
+                rn = (truth - geo.centre) / np.linalg.norm(truth - geo.centre, axis=1, keepdims=True)
+                rad = np.einsum("ij,ij->i", dv, rn)
+                tan = rn[:, 0] * dv[:, 1] - rn[:, 1] * dv[:, 0]
+                line += (f"; centroid - truth: radial {rad[ok].mean():.3f} +- {rad[ok].std():.3f} px, "
+                         f"tangential {tan[ok].mean():.3f} +- {tan[ok].std():.3f} px")
+                for c in np.unique(head.tilts_deg):
+                    k = ok & (head.tilts_deg == c)
+                    A = np.stack([np.ones(k.sum()), np.cos(head.phi[k]), np.sin(head.phi[k])], 1)
+                    h = np.linalg.lstsq(A, rad[k], rcond=None)[0]
+                    line += f"; {c:g} deg cone radial (mean, cos, sin) ({h[0]:.3f}, {h[1]:.3f}, {h[2]:.3f}) px"
+            print(line, flush=True)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["spread", "elbow"])
+    ap.add_argument("what", choices=["spread", "elbow", "dots"])
     ap.add_argument("--cones", type=float, nargs="+", default=[30.0, 45.0])
     ap.add_argument("--wall", default="mill_scale_steel")
     ap.add_argument("--preset", default="vl53l4cd")
     ap.add_argument("--beams", type=int, default=127)
+    ap.add_argument("--power-mw", type=float, default=1.0, help="dots: laser power per dot, mW")
+    ap.add_argument("--sensor", default="imx477", help="dots: the camera sensor preset")
+    ap.add_argument("--max-depth", type=int, default=6, help="dots: path depth (2: direct light only)")
     ap.add_argument("--out", default="out/accuracy_two_cone")
     args = ap.parse_args(argv)
-    (spread if args.what == "spread" else elbow)(args)
+    {"spread": spread, "elbow": elbow, "dots": dots}[args.what](args)
 
 
 if __name__ == "__main__":
