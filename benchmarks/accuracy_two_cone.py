@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-import accuracy_robustness as ar  # noqa: E402
+import accuracy_robustness as ar
 
 
 def spread(args) -> None:

@@ -19,7 +19,12 @@ from pipescan.config import ConfigError
 from pipescan.detect import make_detector
 from pipescan.detect.dots import _window_index
 from pipescan.detect.sectors import analyse, held_axis
-from pipescan.detect.synthetic import PipeScene, SyntheticCamera, range_frame, wall_points
+from pipescan.detect.synthetic import (
+    PipeScene,
+    SyntheticCamera,
+    range_frame,
+    wall_points,
+)
 from pipescan.ringhead import RingHead
 
 R = 0.05
@@ -172,9 +177,9 @@ def test_two_cones_still_find_features_off_centre_and_tilted(cam, which, name, a
     off = (3e-3 * math.cos(math.radians(ang)), 3e-3 * math.sin(math.radians(ang)))
     det = make_detector(which)
     if which == "ring":
-        mk = lambda sc: cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]  # noqa: E731
+        mk = lambda sc: cam.frame(sc, noise_sigma=2, rng=np.random.default_rng(1))[0]
     else:
-        mk = lambda sc: range_frame(sc, HEAD, sigma_m=2e-4, seed=3)  # noqa: E731
+        mk = lambda sc: range_frame(sc, HEAD, sigma_m=2e-4, seed=3)
     det.calibrate([mk(PipeScene(R))])
     st = det.detect(mk(PipeScene(R, robot_offset_m=off, robot_tilt_deg=(1.0, 0.0))))
     assert st.label == "straight" and abs(st.axis_tilt_deg[0] - 1.0) < 0.2
@@ -216,7 +221,7 @@ def test_per_unit_jig_calibration_removes_a_fixed_pattern_that_reads_as_tilt():
         assert b.label == "straight" and abs(b.diameter_mm - 100.0) < 0.3
     bias_one = np.hypot(*np.mean(err_one, 0))
     bias_unit = np.hypot(*np.mean(err_unit, 0))
-    assert bias_unit < 0.1 < 0.3 < bias_one, (bias_unit, bias_one)
+    assert bias_unit < 0.1 and bias_one > 0.3, (bias_unit, bias_one)
     # with the units calibrated the noise floor is lower, so the thresholds are tighter
     assert unit.calibration["sigma_mm"] < 0.5 * one.calibration["sigma_mm"]
 

@@ -277,7 +277,7 @@ def _combine_cones(parts, n) -> dict:
     judged = [p for p in parts if p[2]["label"] != "unknown"]
     features = [p for p in judged if p[2]["label"] != "straight"]
     if features:
-        idx, a, best = max(features, key=lambda p: (p[2]["confidence"], -p[1]))
+        _, _, best = max(features, key=lambda p: (p[2]["confidence"], -p[1]))
         out = dict(best)
         same = [p[2] for p in features if p[2]["label"] == best["label"]]
         if best["label"] == "t_junction":  # every open side any ring saw
