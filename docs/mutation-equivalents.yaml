@@ -110,6 +110,29 @@
 
 # ---------------------------------------------------------------- pipescan/detect/ring.py
 - module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  function: __init__
+  line: "vp = K @ (self.R.T @ np.array([1.0, 0.0, 0.0]))"
+  mutated: "vp = K @ (self.R.T @ np.array([ 2.0, 0.0, 0.0]))"
+  reason: >-
+    The vanishing point of a direction is a projective quantity: doubling the direction doubles
+    all three components of vp, so the test vp[2] > 1e-9 keeps its outcome (vp[2] is doubled, its
+    sign unchanged, and a direction in front of the camera has vp[2] of order f, far above 1e-9)
+    and the centre vp[:2] / vp[2] is the same to the last bit (a power of two cancels exactly).
+- module: pipescan/detect/ring.py
+  operator: core/NumberReplacer
+  function: centroids
+  line: "if found.any() and mrc > 0:"
+  mutated: "if found.any() and mrc > -1:"
+  reason: >-
+    The two differ only when the contrast floor mrc is 0 (the filter switched off, as no preset
+    does); the mutant then keeps the dots with contrast pk - lb >= 0. Every found dot has that
+    contrast: where the local background lb is at most the threshold, pk > thr >= lb (found needs
+    pk > thr); where lb is above it, the weights are window values minus T = lb + local_rel (pk -
+    lb), and if pk <= lb then T >= pk, while no value in the window exceeds the candidate's peak pk
+    (a candidate is the maximum of the band profile within peak_window_px, the window's half
+    width), so the summed weight S is 0 and the dot was not found.
+- module: pipescan/detect/ring.py
   operator: core/ReplaceBinaryOperator_FloorDiv_Div
   line: "j = i + rng.integers(max(1, m // 6), max(2, m // 2), trials)"
   mutated: "j = i + rng.integers(max(1, m / 6), max(2, m // 2), trials)"

@@ -182,3 +182,78 @@ def test_gauss_newton_step_with_a_point_at_the_centre_by_hand():
     assert c == pytest.approx([0.0, 0.0], abs=1e-12)
     assert r == pytest.approx(1.0 - 1.0 / 9.0, abs=1e-9)
 
+
+
+# --- the search-band geometry and the Bayer path (survivors of the 2026-12-17 evening sample) ----
+def _geometry(T=None, width=640, height=480):
+    from pipescan.detect import make_detector
+    from pipescan.detect.ring import _Geometry
+    from pipescan.detect.synthetic import SyntheticCamera
+    from pipescan.ringhead import RingHead
+
+    ring = RingHead()
+    meta = SyntheticCamera(ring=ring).setup.meta(ring)
+    K = np.asarray(meta["K"], float)
+    T = np.asarray(meta["T_robot_from_camera"], float) if T is None else T
+    return _Geometry(K, np.zeros(5), T, ring, width, height, make_detector("ring").config), K, T
+
+
+def test_the_projected_axis_of_a_yawed_camera_is_its_vanishing_point():
+    # a camera yawed 8 degrees on its mount: the image of the robot axis (the centre the search
+    # bands radiate from) is where a point far along the axis projects, not the principal point
+    _, K, T = _geometry()
+    th = math.radians(8.0)
+    Rz = np.array([[math.cos(th), -math.sin(th), 0.0], [math.sin(th), math.cos(th), 0.0], [0.0, 0.0, 1.0]])
+    T2 = T.copy()
+    T2[:3, :3] = Rz @ T[:3, :3]
+    geo, _, _ = _geometry(T2)
+    far = geo.project(np.array([[1e7, 0.0, 0.0]]))[0]
+    assert np.hypot(*(geo.centre - far)) < 1e-3
+    assert np.hypot(*(geo.centre - K[:2, 2])) > 0.1 * K[0, 0] * math.tan(th)  # well off the principal point
+
+
+def test_in_image_keeps_its_margin_inside_the_last_row_and_column():
+    # a dot counts as in the image when it lies margin_px inside the last pixel (index H - 1)
+    geo, _, _ = _geometry()
+    t = 0.07
+    P = geo.o + t * geo.l
+    q = geo.project(P)
+    i = int(np.argmax(q[:, 1]))  # the lowest dot (near the middle column, so the other bounds hold)
+    m = geo.height - 1 - q[i, 1] + 0.5  # it then lies 0.5 px below the margin's line
+    assert not geo.in_image(t, margin_px=m)[i]
+    assert geo.in_image(t, margin_px=m - 1.0)[i]
+
+
+def test_the_raw_bayer_background_comes_from_the_red_sites_only():
+    # bayer_raw: the matched filter uses the measured red samples; the background subtracted first
+    # is their median. Here the demosaiced red at the green and blue sites is garbage (200 DN) and
+    # the red sites hold the dots on 8 DN: the background must be the red sites' 8, not 200
+    from pipescan.detect import make_detector
+    from pipescan.detect.dots import red_site_mask
+    from pipescan.detect.synthetic import PipeScene, SyntheticCamera
+    from pipescan.frames import CameraFrame
+
+    cam = SyntheticCamera()
+    fr, tr = cam.frame(PipeScene(0.05))
+    img = fr.image.copy()
+    red = red_site_mask(img.shape[:2], "RGGB") > 0
+    img[..., 0][~red] = 200
+    bay = CameraFrame(img, {**fr.meta, "sensor": {**(fr.meta.get("sensor") or {}), "bayer": "RGGB"}})
+    det = make_detector("ring", bayer_raw=True)
+    m = det.measure(bay)
+    clean = det.measure(CameraFrame(fr.image, bay.meta))  # the same frame without the garbage
+    assert m["found"].sum() == clean["found"].sum() >= 100, (m["found"].sum(), clean["found"].sum())
+    assert abs(m["stats"]["background"]) < 20  # the red sites' level after the subtraction
+
+
+def test_ransac_triplets_spread_up_to_half_the_ring():
+    # each next point of a triplet lies m/6 to m/2 (exclusive) further around the angle-sorted ring,
+    # so a triplet spans at most the whole ring and often more than half of it (a narrow triplet
+    # fixes the circle badly); by hand for m = 127
+    from pipescan.detect.ring import _triplets
+
+    m = 127
+    i, j, k = (np.asarray(a) for a in _triplets(m, 4000, 7))
+    dj, dk = (j - i) % m, (k - j) % m
+    assert dj.min() == m // 6 == dk.min()
+    assert dj.max() == m // 2 - 1 == dk.max()
