@@ -101,6 +101,24 @@
 
 # ---------------------------------------------------------------- pipescan/camera/lasers.py
 - module: pipescan/camera/lasers.py
+  operator: core/ReplaceBinaryOperator_Mul_Div
+  function: _spectrum
+  line: "return {\"type\": \"uniform\", \"value\": float(value) * float(sum(rgb_weights))}"
+  mutated: "return {\"type\": \"uniform\", \"value\": float(value) / float(sum(rgb_weights))}"
+  reason: >-
+    A private helper with two callers, whose weights both sum to exactly 1.0 in float64: the
+    lasers pass (1.0, 0.0, 0.0) and the LED ring (1/3, 1/3, 1/3) (1/3 + 1/3 + 1/3 == 1.0 holds in
+    IEEE double), so value * 1.0 and value / 1.0 are the same number.
+- module: pipescan/camera/lasers.py
+  operator: core/NumberReplacer
+  function: mean_weight
+  line: "return float(np.mean(np.array(w[0], np.float64))) / cone_solid_angle(a)"
+  mutated: "return float(np.mean(np.array(w[ -1], np.float64))) / cone_solid_angle(a)"
+  reason: >-
+    w is the sample weight of a spot whose intensity is a uniform (grey) 1.0, so every channel of
+    it (three in RGB, four wavelengths in spectral, one in mono) holds the same values: the first
+    and the last channel are the same array.
+- module: pipescan/camera/lasers.py
   operator: core/ReplaceBinaryOperator_Add_Sub
   line: "lam = laser.wavelength_nm + laser.bandwidth_nm * (np.arange(9) + 0.5 - 4.5) / 9"
   mutated: "lam = laser.wavelength_nm - laser.bandwidth_nm * (np.arange(9) + 0.5 - 4.5) / 9"
@@ -375,3 +393,14 @@
     An internal consistency check that cannot fire: `bsrc` is -1 only for an original ID not in
     `id_map`, and the bore's runs carry only the IDs of `id_of`, all in `id_map`; no value below 0
     other than -1 exists, so `< 0` and `< -1` differ only on the -1 that never occurs.
+
+# ---------------------------------------------------------------- pipescan/tof/returns.py
+- module: pipescan/tof/returns.py
+  operator: core/NumberReplacer
+  function: _frame
+  line: "dr.scatter_reduce(dr.ReduceOp.Add, touched, mi.UInt32(1), row_j, conn_j)"
+  mutated: "dr.scatter_reduce(dr.ReduceOp.Add, touched, mi.UInt32( 2), row_j, conn_j)"
+  reason: >-
+    `touched` is read only as which rows are nonzero (`np.flatnonzero(out[4].numpy())`, the
+    histograms that received any light). Adding 2 instead of 1 per deposit makes the same rows
+    nonzero; a UInt32 count would need 2^31 deposits in one row to wrap to 0.
