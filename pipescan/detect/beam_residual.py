@@ -305,10 +305,8 @@ class BeamResidualDetector(Detector):
                     E.append(pose["residual_mm"] / np.sin(f["ring"].alpha))
             if not E:
                 raise ConfigError("beam-residual calibrate", "frames", "no frame with a fitted pipe", "straight-pipe frames")
-            E = np.asarray(E)
-            seen = np.isfinite(E).any(0)
-            with np.errstate(all="ignore"):
-                step = np.where(seen, np.nanmean(np.where(np.isfinite(E), E, np.nan), axis=0), 0.0)
+            with np.errstate(all="ignore"):  # (a unit valid in no frame: a column of NaN, no step)
+                step = np.nanmean(np.asarray(E), axis=0)
             off = off + np.nan_to_num(step)
         self.config = self._floor
         return tuple(float(v) for v in off)
@@ -337,15 +335,15 @@ class BeamResidualDetector(Detector):
                 ok = (f["status"] == "valid") & (np.abs(f["range_m"] - f["no_return"]) > self._floor.no_return_atol_m)
                 if ok.sum() < max(4, len(ok) // 2):
                     raise ConfigError("beam-residual calibrate", "frames", f"{int(ok.sum())} valid beams", "straight-pipe frames with valid returns")
+                if unit or ring.multi_cone:  # each beam's own expected range
+                    exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
                 if unit:
                     # each unit's error: its range minus the bore's (NaN where not valid)
-                    exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
                     dt.append(np.where(ok, 1e3 * (f["range_m"] - exp), np.nan))
                     continue
                 # a trimmed mean of every valid beam, not the median beam: the ranges come in whole
                 # millimetres, and the noise across the ring dithers their mean below the quantum
-                if ring.multi_cone:  # each beam's own expected range
-                    exp = (reference_diameter_mm / 2e3 - ring.radius_m) / np.sin(ring.alpha)
+                if ring.multi_cone:
                     r, t_exp = np.sort(f["range_m"][ok] - exp[ok]), 0.0
                 else:
                     r = np.sort(f["range_m"][ok])
@@ -374,19 +372,18 @@ class BeamResidualDetector(Detector):
             D.append(r["diameter_mm"])
             res.append(r["residual_mm"])
         floor = dataclasses.replace(self._floor, range_offset_mm=offset)
-        min_sigma = 0.0
+        min_sigma, scale = 0.0, 1.0
         if isinstance(offset, tuple):
             # per-unit offsets fitted to these very frames take their residuals with them: the
             # scatter left is too small by sqrt((F - 1) / F), and where the noise is below the range
             # quantum (a diffuse wall, whole millimetres) frames of one pose repeat the same rounding,
             # which another pose does not: the floor is the quantum's uniform error, q sin(alpha) / sqrt(12)
-            f0 = validate_range_frame(frames[0])
-            q = ((frames[0].meta.get("preset_config") or {}).get("firmware") or {}).get("range_resolution_m") or 0.0
             F = len(frames)
-            D_sig = 1.4826 * float(np.median(np.abs(np.concatenate([np.asarray(r)[np.isfinite(r)] for r in res]))))
-            min_sigma = max(D_sig * np.sqrt(F / max(F - 1, 1)) if F > 1 else 0.0,
-                            1e3 * float(q) * float(np.max(np.sin(f0["ring"].alpha))) / np.sqrt(12.0))
-        self.config, sigma = calibrated(floor, D, res, len(frames), min_sigma_mm=min_sigma)
+            scale = np.sqrt(F / (F - 1)) if F > 1 else 1.0
+            q = ((frames[0].meta.get("preset_config") or {}).get("firmware") or {}).get("range_resolution_m") or 0.0
+            alpha = validate_range_frame(frames[0])["ring"].alpha
+            min_sigma = 1e3 * float(q) * float(np.max(np.sin(alpha))) / np.sqrt(12.0)
+        self.config, sigma = calibrated(floor, D, res, len(frames), min_sigma_mm=min_sigma, sigma_scale=scale)
         self.calibration = {"sigma_mm": sigma, "diameter_mm": float(np.median(D)), "n_frames": len(frames),
                             "range_offset_mm": offset, "reference_diameter_mm": reference_diameter_mm}
 

@@ -568,16 +568,17 @@ def to_detection(res: dict, **details):
 
 
 def calibrated(floor: SectorThresholds, diameters_mm, residuals_mm, n_frames: int, diameter_change: bool = True,
-               min_sigma_mm: float = 0.0):
+               min_sigma_mm: float = 0.0, sigma_scale: float = 1.0):
     """Thresholds fitted to a straight-pipe run: the nominal diameter is the median of the frames'
     diameters, and every threshold grows to ``noise_k`` robust sigmas (MAD) of the per-beam residuals
-    where the noise is larger than its preset floor. ``min_sigma_mm``: a floor on that sigma (e.g.
-    a range quantum's, which frames of one pose do not show). Returns ``(config, sigma_mm)``."""
+    where the noise is larger than its preset floor. ``sigma_scale`` multiplies that sigma (e.g. for
+    offsets fitted to the same frames) and ``min_sigma_mm`` floors it (e.g. a range quantum's, which
+    frames of one pose do not show). Returns ``(config, sigma_mm)``."""
     import dataclasses
 
     res = np.concatenate([np.asarray(r)[np.isfinite(r)] for r in residuals_mm]) if len(residuals_mm) else np.zeros(0)
     sigma = 1.4826 * float(np.median(np.abs(res - np.median(res)))) if len(res) else 0.0
-    sigma = max(sigma, float(min_sigma_mm))
+    sigma = max(sigma * float(sigma_scale), float(min_sigma_mm))
     k = floor.noise_k
     change = dict(diameter_change_mm=max(floor.diameter_change_mm, 4 * sigma / np.sqrt(max(1, len(res) / n_frames)))) if diameter_change else {}
     cfg = dataclasses.replace(
