@@ -183,7 +183,7 @@ def test_json_schema_accepts_the_examples_and_refuses_wrong_types():
 
     schema = config_schema()
     jsonschema.Draft202012Validator.check_schema(schema)
-    for name in ("study_course", "quickstart"):
+    for name in ("study_course", "quickstart", "two_cone_mixed"):
         jsonschema.validate(read_yaml(Path(__file__).parent.parent / "examples" / f"{name}.yaml"), schema)
     for bad in ({"camera": {"fov_x_deg": "ninety"}}, {"camera": 5}, {"colour": "red"}, {"network": 42}):
         with pytest.raises(jsonschema.ValidationError):
