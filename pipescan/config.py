@@ -115,12 +115,21 @@ def read_yaml(path, what: str = "config"):
 
 
 def load_config(path) -> dict:
+    """Read a run config; a relative network spec path in it is relative to the config file.
+
+    (A name from ``scenes/`` or a path that exists nowhere beside the file is left as written, so
+    that the renderer's error names it.)"""
     path = Path(path)
     data = read_yaml(path, "config")
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(str(path), "document", type(data).__name__, "a mapping at the top level")
+    net = data.get("network")
+    if isinstance(net, str) and ("/" in net or net.endswith((".yaml", ".yml"))) and not Path(net).is_absolute():
+        beside = path.parent / net
+        if beside.is_file():
+            data["network"] = str(beside)
     return data
 
 

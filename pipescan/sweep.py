@@ -106,13 +106,7 @@ def load_sweep(path) -> Sweep:
     base = data.get("base")
     if isinstance(base, str):
         bp = (path.parent / base) if not Path(base).is_absolute() else Path(base)
-        base_cfg = load_config(bp)
-        # a base config's relative network path is relative to the base file
-        net = base_cfg.get("network")
-        if isinstance(net, str) and ("/" in net or net.endswith((".yaml", ".yml"))) and not Path(net).is_absolute():
-            cand = bp.parent / net
-            if cand.exists():
-                base_cfg["network"] = str(cand)
+        base_cfg = load_config(bp)  # its relative network path is relative to the base file
     elif isinstance(base, dict):
         base_cfg = copy.deepcopy(base)
     else:

@@ -142,6 +142,23 @@ def test_tof_only_run(tmp_path, capsys):
     assert set(t["hit_kind"]) == {"wall"}
 
 
+def test_a_relative_network_spec_is_read_beside_the_config(tmp_path, capsys, monkeypatch):
+    """A config's relative spec path is relative to the config file, not to the working folder."""
+    (tmp_path / "specs").mkdir()
+    spec = {"name": "narrow", "bore_mm": 80, "wall_mm": 4, "material": "mill_scale_steel",
+            "segments": [{"kind": "straight", "length_mm": 1000}]}
+    (tmp_path / "specs" / "narrow.yaml").write_text(yaml.safe_dump(spec))
+    cfg = {k: v for k, v in SMALL.items() if k not in ("camera", "render", "sensor")}
+    cfg.update(network="narrow.yaml", tof={"preset": "ideal"}, chord_tol_mm=0.01)
+    (tmp_path / "specs" / "cfg.yaml").write_text(yaml.safe_dump(cfg))
+    monkeypatch.chdir(tmp_path)  # the spec is not in the working folder
+    rc, _, err = render_main([tmp_path / "specs" / "cfg.yaml", "--out", tmp_path / "out", "--quiet"], capsys)
+    assert rc == 0, err
+    t = np.load(tmp_path / "out" / "frames" / "tof_00000.npz")
+    # the 80 mm bore of the spec beside the config: (40 - 15) mm / sin(30°) = 50 mm
+    assert np.allclose(t["range_m"], 0.05, atol=2.1e-5)
+
+
 def test_orphan_camera_sections_and_existing_output_are_refused(tmp_path, capsys):
     cfg = {k: v for k, v in SMALL.items() if k not in ("camera",)}
     rc, _, err = render_here(tmp_path, capsys, cfg)
