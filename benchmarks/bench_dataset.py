@@ -29,7 +29,6 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def sensors_only(setup, frame_list) -> list[float]:
-    from pipescan.camera.optics import apply_psf
     from pipescan.camera.sensor import simulate
     from pipescan.render import _sensor_wavelengths, build_sensors
     from pipescan.rng import child_int, child_rng, child_seed
@@ -40,8 +39,8 @@ def sensors_only(setup, frame_list) -> list[float]:
         t = time.perf_counter()
         if renderer is not None:
             img = renderer.render(T, seed=child_int(setup.seed, "render", k))
-            rad = img["radiance"]
-            rad = apply_psf(rad if rad.ndim == 3 else rad[..., None], setup.camera.psf_sigma_px)
+            rad = img["radiance"]  # the film's filter has applied the lens PSF
+            rad = rad if rad.ndim == 3 else rad[..., None]
             radiance_in = rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
             simulate(radiance_in, setup.sensor, setup.camera.f_number, _sensor_wavelengths(setup),
                      child_rng(setup.seed, "sensor", k))

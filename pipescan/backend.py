@@ -15,6 +15,7 @@ user set that variable already.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import logging
 import os
@@ -183,6 +184,26 @@ def report() -> str:
         f"Mitsuba {info.mitsuba_version}, Dr.Jit {info.drjit_version}: variant {info.variant} "
         f"({info.reason}); LLVM library: {info.llvm_path or 'n/a'}"
     )
+
+
+@contextlib.contextmanager
+def render_threads(n: int):
+    """Dr.Jit's worker threads set to ``n`` inside the block (restored after it).
+
+    ``n = 1`` gives bitwise-reproducible renders: the light tracer adds its splats to the film with
+    float32 atomics, whose order varies between runs on several threads, and with the film's PSF
+    filter (optics.film_filter) each sample adds to ~49 pixels, so the same seed gives a few ULP of
+    difference in most frames (measured 2026-12-17: a rusted-steel case gave 3 hashes in 3 renders
+    on 2 threads, 1 on 1 thread). Costs the other cores. Dr.Jit then loads the pip LLVM first."""
+    ensure_llvm_path()
+    import drjit as dr
+
+    old = dr.thread_count()
+    dr.set_thread_count(int(n))
+    try:
+        yield
+    finally:
+        dr.set_thread_count(old)
 
 
 ALIGN_BYTES = 64

@@ -663,7 +663,6 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
         meta = {"frame": k, "s_m": s, "T_world_from_robot": T, "truth": truth, "run_seed": setup.seed,
                 "config_sha256": chash}
         if renderer is not None:
-            from .camera.optics import apply_psf
             from .camera.sensor import simulate, to_png_array
 
             from .camera.mounts import camera_extrinsics
@@ -679,8 +678,7 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
             rad = rad if rad.ndim == 3 else rad[..., None]
             chans = {"R": rad[..., 0]} if rad.shape[-1] == 1 else {"R": rad[..., 0], "G": rad[..., 1], "B": rad[..., 2]}
             writes.submit(write_exr, fdir / f"cam_{k:05d}.exr", {c: a.copy() for c, a in chans.items()})
-            # Optics before the sensor: the lens PSF spreads each dot over the image plane.
-            rad = apply_psf(rad, setup.camera.psf_sigma_px)
+            # The lens PSF is already in the image: the film splats each sample with it (film_filter).
             radiance_in = rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
             sens = simulate(radiance_in, setup.sensor, setup.camera.f_number, _sensor_wavelengths(setup),
                             child_rng(setup.seed, "sensor", k))  # fixed pattern: the preset's camera serial

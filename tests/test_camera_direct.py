@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from pipescan.camera.lasers import LaserConfig, mitsuba_spot_power_factor
-from pipescan.camera.optics import CameraConfig, pixel_solid_angle
+from pipescan.camera.optics import CameraConfig, film_filter, pixel_solid_angle
 from pipescan.camera.render import DotRingRenderer, cylinder_pipe, diffuse_bsdf, plane_wall, steel_blend_bsdf
 from pipescan.ringhead import RingHead
 
@@ -112,25 +112,41 @@ def test_direct_flux_matches_ptracer_depth_2(pipe):
     r, est, ref, _ = pipe
     D = est.direct(5)[..., 0]
     assert D.sum() == pytest.approx(ref[2].sum(), rel=0.01)
-    assert np.abs(est.direct(6)[..., 0] - D).sum() < 1e-3 * D.sum()  # seeds move 16 points inside a dot, no more
+    # seeds move 16 points inside a 0.07 mm dot, no more: each point's splat (the PSF, film_filter)
+    # shifts by a few hundredths of a pixel (1.2e-3 of the flux here; a new dot elsewhere would be ~1)
+    assert np.abs(est.direct(6)[..., 0] - D).sum() < 3e-3 * D.sum()
 
 
 def test_direct_centroids_match_projected_hits(pipe):
-    """Each dot's centroid in the direct image (sub-pixel dots: a 3x3 window) against cv2 of the ray-cast hit.
-    The dots are smaller than a pixel here, so the bound is the pixel quantisation of a point (<= 0.5 px)."""
+    """Each dot in the direct image is the film's PSF splat (optics.film_filter) at the cv2 projection of
+    its ray-cast hit: the 3x3 centroid of the render equals the 3x3 centroid of a Gaussian of the
+    filter's sigma at that projection (the window's truncation bias is the same in both). A dot
+    smaller than a pixel thus keeps its sub-pixel position; a box film put it in one pixel (up to
+    0.5 px off per axis: 0.2 px mean here), and blurring afterwards cannot move it back."""
     r, est, _, _ = pipe
     D = est.direct(5)[..., 0]
     hits = r.beam_hits()
     uv = r.project(hits["points"][hits["valid"]])
+    sg = film_filter(r.camera)["stddev"]
+    assert sg == pytest.approx(np.sqrt(0.7**2 + 1 / 12))
+    ys, xs = np.mgrid[0:D.shape[0], 0:D.shape[1]]  # array index = OpenCV pixel centre
+
+    def c3(img, i, j):
+        win, y, x = (a[i - 1:i + 2, j - 1:j + 2] for a in (img, ys, xs))
+        return np.array([(win * x).sum(), (win * y).sum()]) / win.sum()
+
     errs = []
     for u, v in uv:
         i, j = int(round(v)), int(round(u))
-        win = D[i - 2:i + 3, j - 2:j + 3]
-        ys, xs = np.mgrid[i - 2:i + 3, j - 2:j + 3]
-        c = np.array([(win * xs).sum(), (win * ys).sum()]) / win.sum()
-        errs.append(np.hypot(c[0] - u, c[1] - v))  # array index = OpenCV pixel centre
-    assert len(errs) == 32 and max(errs) < 0.71, max(errs)  # a point in a pixel: at most half a diagonal
-    assert np.mean(errs) < 0.45
+        splat = np.exp(-((xs - u) ** 2 + (ys - v) ** 2) / (2 * sg * sg))
+        errs.append(np.linalg.norm(c3(D, i, j) - c3(splat, i, j)))
+    assert len(errs) == 32 and max(errs) < 0.03 and np.mean(errs) < 0.01, (max(errs), np.mean(errs))
+
+
+def test_film_filter_is_the_psf_times_the_pixel_box():
+    assert film_filter(CameraConfig(psf_sigma_px=0.0)) == {"type": "box"}  # no PSF: each sample in one pixel
+    f = film_filter(CameraConfig(psf_sigma_px=1.5))
+    assert f["type"] == "gaussian" and f["stddev"] == pytest.approx(np.sqrt(2.25 + 1 / 12))
 
 
 def test_gather_matches_ptracer_depth_3(pipe):

@@ -199,3 +199,64 @@ def test_dim_dots_of_a_bayer_frame_pass_the_contrast_test(cam):
     assert make_detector("ring").measure(bay)["found"][dim].all()
     lost = ~make_detector("ring", bayer_min_rel_contrast=0.6).measure(bay)["found"][dim]  # the floor before (0.6)
     assert lost.sum() >= 8, lost.sum()  # measured: 15 of 32
+
+
+# --- Bayer: the spot fit on the red sites (dots.fit_spots_on_sites) ---------------------------------
+def _bayer_spots(uv, amp, sigma, shape=(96, 96), bg=50.0, noise=3.0, seed=0, sat=np.inf):
+    """A raw RGGB mosaic of Gaussian spots (the red laser: full QE on R sites, 0.1 elsewhere),
+    demosaiced by OpenCV as the sensor model does; the red channel and the red-site mask."""
+    rng = np.random.default_rng(seed)
+    ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
+    spot = bg + sum(a * np.exp(-((xs - u) ** 2 + (ys - v) ** 2) / (2 * sigma * sigma)) for (u, v), a in zip(uv, amp))
+    M = red_site_mask(shape, "RGGB")
+    raw = np.minimum(spot * np.where(M > 0, 1.0, 0.1) + rng.normal(0.0, noise, shape), sat)
+    rgb = cv2.cvtColor(np.clip(raw, 0, 65535).astype(np.uint16), cv2.COLOR_BayerBG2RGB)
+    return rgb[..., 0].astype(np.float32), M
+
+
+def test_spot_fit_on_red_sites_removes_the_mosaic_s_pull():
+    """Spots of sigma 0.76 px (the default lens PSF with the pixel box) at random sub-pixel positions:
+    a weighted centroid of the demosaiced red channel is pulled toward the red sites, 2 px apart
+    (0.15 px rms per axis here); the least-squares fit of the spot to the red sites is not."""
+    from pipescan.detect.dots import fit_spots_on_sites
+
+    rng = np.random.default_rng(4)
+    sg = np.sqrt(0.7**2 + 1 / 12)
+    err_fit, err_cen = [], []
+    for k in range(60):
+        u, v = rng.uniform(20, 76, 2)
+        red, M = _bayer_spots([(u, v)], [1000.0], sg, seed=k)
+        start = np.array([[u, v]]) + rng.normal(0, 0.3, 2)  # a centroid-like start
+        fit, ok = fit_spots_on_sites(red, M, start, 0.76)
+        assert ok.all()
+        err_fit.append(fit[0] - (u, v))
+        i, j = int(round(v)), int(round(u))
+        win = np.maximum(cv2.GaussianBlur(red, (0, 0), 1.2)[i - 3:i + 4, j - 3:j + 4] - 60.0, 0)
+        yy, xx = np.mgrid[i - 3:i + 4, j - 3:j + 4]
+        err_cen.append(((win * xx).sum() / win.sum() - u, (win * yy).sum() / win.sum() - v))
+    rms_fit, rms_cen = np.sqrt(np.mean(np.square(err_fit), 0)), np.sqrt(np.mean(np.square(err_cen), 0))
+    assert np.all(rms_fit < 0.03), rms_fit
+    assert np.all(rms_cen > 0.1), rms_cen  # what the fit removes
+
+
+def test_spot_fit_keeps_clipped_and_crowded_dots():
+    """A clipped dot and a pair 4 px apart keep their start; an isolated dot nearby is fitted."""
+    from pipescan.detect.dots import fit_spots_on_sites
+
+    uv = [(30.3, 30.6), (60.2, 30.1), (64.1, 30.4), (70.5, 70.5)]
+    red, M = _bayer_spots(uv, [5000.0, 1000.0, 1000.0, 1000.0], 0.76, sat=3000.0)
+    start = np.array(uv) + [(0.2, 0.1), (0.2, 0.1), (0.2, 0.1), (0.2, -0.2)]
+    fit, ok = fit_spots_on_sites(red, M, start, 0.76, saturation=3000.0)
+    assert ok.tolist() == [False, False, False, True]
+    assert np.array_equal(fit[:3], start[:3])
+    assert np.hypot(*(fit[3] - uv[3])) < 0.05
+
+
+def test_bayer_frames_fit_unclipped_dots_only_when_enabled(cam):
+    """``bayer_fit`` acts on frames marked Bayer only, and ``bayer_fit: false`` is the centroid."""
+    fr, tr = cam.frame(PipeScene(0.05), noise_sigma=3.0, rng=np.random.default_rng(7))
+    plain = make_detector("ring").measure(fr)["uv"]
+    off = make_detector("ring", bayer_fit=False).measure(fr)["uv"]
+    assert np.array_equal(plain, off, equal_nan=True)  # not Bayer: no fit
+    with pytest.raises(Exception, match="spot_sigma_px"):
+        make_detector("ring", spot_sigma_px=0.0)

@@ -84,7 +84,8 @@ def synthetic_records() -> dict:
 # the records the dot-choice change for polished steel (issue 14, dot_strong_rel 0.5, continuity
 # window 15, bayer_min_rel_contrast 0.3) changed on purpose: ('straight_n40', *) (SNR 5: 'crack'
 # right, D 99.959967361 -> 'crack' up) and the rendered polished frames ('t_junction' left and
-# 'crack' down with 12 / 8 dots lost -> 't_junction' left and 'straight' with all 127).
+# 'crack' down with 12 / 8 dots lost -> 't_junction' left and 'straight' with all 127), and
+# ('bayer_flag', 'raw'): the least-squares spot fit on the red sites of Bayer frames (bayer_fit, issue 14).
 SYNTHETIC = {
     ('straight', 'plain'): ('straight', (), 99.998682093, '0x7fffffffffffffffffffffffffffffff', 60634.02921709, 45533.136499772),
     ('straight', 'cal'): ('straight', (), 99.998682093, '0x7fffffffffffffffffffffffffffffff', 60634.02921709, 45533.136499772),
@@ -142,7 +143,7 @@ SYNTHETIC = {
     ('gray', 'raw'): ('straight', (), 99.998682093, '0x7fffffffffffffffffffffffffffffff', 60634.02921709, 45533.136499772),
     ('bayer_flag', 'plain'): ('straight', (), 100.022867149, '0x7fffffffffffffffffffffffffffffff', 60635.335603398, 45532.782807087),
     ('bayer_flag', 'cal'): ('straight', (), 100.022867149, '0x7fffffffffffffffffffffffffffffff', 60635.335603398, 45532.782807087),
-    ('bayer_flag', 'raw'): ('crack', ('down',), 99.922745897, '0x2abfeffd7affdfffffffffffefbffffb', 52989.799234171, 40034.313520553),
+    ('bayer_flag', 'raw'): ('crack', ('down',), 99.931900117, '0x2abfeffd7affdfffffffffffefbffffb', 52988.693540859, 40035.002174978),
 }
 
 
@@ -181,10 +182,13 @@ def rendered_records(root, cases=RENDERED_CASES) -> dict:
     spec = importlib.util.spec_from_file_location("acc", Path(__file__).parent.parent / "benchmarks" / "accuracy_robustness.py")
     acc = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(acc)
+    from pipescan.backend import render_threads
+
     out = {}
     for wall, off, tilt in cases:
-        base = acc.render_case(Path(root), wall, 0.0, 0.0, frames=2)
-        case = base if off == 0 and tilt == 0 else acc.render_case(Path(root), wall, off, tilt, frames=2)
+        with render_threads(1):  # bitwise-reproducible pixels (the light tracer's atomics in one order)
+            base = acc.render_case(Path(root), wall, 0.0, 0.0, frames=2)
+            case = base if off == 0 and tilt == 0 else acc.render_case(Path(root), wall, off, tilt, frames=2)
         det = make_detector("ring")
         det.calibrate([f.camera for f in base])
         out[(wall, off, tilt, "hash")] = _image_hash(base + case)
@@ -194,37 +198,31 @@ def rendered_records(root, cases=RENDERED_CASES) -> dict:
 
 
 # regenerated 2026-12-17 16:05 UTC: the renderer's spots now carry their configured power (they carried
-# 0.717 P); same detector, new input pixels
+# 0.717 P); same detector, new input pixels. Regenerated 2026-12-17 23:50 UTC: the film's filter is
+# the lens PSF (camera/optics.film_filter; the pixels changed), and Bayer frames' unclipped dots are
+# fitted on the red sites (bayer_fit)
 RENDERED = {
-    ('mill_scale_steel', 5.0, 2.0, 'hash'): '088ff2e659558a51',
-    ('mill_scale_steel', 5.0, 2.0, 0): ('straight', (), 100.014120132, '0x7fffffffffffffffffffffffffffffff', 30484.69338558, 22805.15514037),
-    ('mill_scale_steel', 5.0, 2.0, 1): ('straight', (), 100.008772321, '0x7fffffffffffffffffffffffffffffff', 30484.239019504, 22805.134441441),
-    ('rusted_steel', 2.0, 1.0, 'hash'): '2a76517d49bbcbd0',
-    ('rusted_steel', 2.0, 1.0, 0): ('straight', (), 100.019383207, '0x7fffffffffffffffffffffffffffffff', 30358.52986349, 22746.421895823),
-    ('rusted_steel', 2.0, 1.0, 1): ('straight', (), 100.004120686, '0x7fffffffffffffffffffffffffffffff', 30357.663549122, 22747.1947787),
-    ('polished_steel', 0.0, 0.0, 'hash'): 'dca94901c1b43099',
-    ('polished_steel', 0.0, 0.0, 0): ('t_junction', ('left',), 99.748574638, '0x7fffffffffffffffffffffffffffffff', 30256.141734466, 22719.677789086),
-    ('polished_steel', 0.0, 0.0, 1): ('straight', (), 99.753708876, '0x7fffffffffffffffffffffffffffffff', 30261.171035491, 22721.771152737),
+    ('mill_scale_steel', 5.0, 2.0, 'hash'): '6983f5f17abb191d',
+    ('mill_scale_steel', 5.0, 2.0, 0): ('straight', (), 100.085341513, '0x7fffffffffffffffffffffffffffffff', 30479.930681187, 22805.475776663),
+    ('mill_scale_steel', 5.0, 2.0, 1): ('straight', (), 100.075720471, '0x7fffffffffffffffffffffffffffffff', 30479.551151197, 22805.177717495),
+    ('rusted_steel', 2.0, 1.0, 'hash'): '0234440192900d10',
+    ('rusted_steel', 2.0, 1.0, 0): ('straight', (), 99.973272798, '0x7fffffffffffffffffffffffffffffff', 30364.403026443, 22743.427045384),
+    ('rusted_steel', 2.0, 1.0, 1): ('straight', (), 99.968684701, '0x7fffffffffffffffffffffffffffffff', 30363.897799973, 22744.328137276),
+    ('polished_steel', 0.0, 0.0, 'hash'): '2195c22a1803810b',
+    ('polished_steel', 0.0, 0.0, 0): ('t_junction', ('left',), 99.915402181, '0x7fffffffffffffffffffffffffffffff', 30256.301445211, 22722.844382325),
+    ('polished_steel', 0.0, 0.0, 1): ('t_junction', ('left',), 99.963277789, '0x7fffffffffffffffffffffffffffffff', 30261.320587579, 22723.995433407),
 }
 
 
 @pytest.mark.slow
 def test_outputs_unchanged_on_rendered_frames(tmp_path):
-    # Mitsuba's light tracer adds its splats to the film with parallel float32 atomics, in an order
-    # that varies from run to run: the same seed gives radiance that differs by a few ULP (measured
-    # 2026-12-17: 1290 of 230 400 values, at most 4e-7 relative, in 1 of 4 renders of one frame),
-    # and now and then that moves one pixel's sampled shot noise by a count. (A `make test` run
-    # skipped here once in 8.) So a case whose pixels differ is rendered again, twice at most,
-    # before its fingerprints are called stale.
-    got = rendered_records(tmp_path / "0")
-    stale = []
-    for attempt in range(3):
-        stale = [c for c in RENDERED_CASES if got[(*c, "hash")] != RENDERED[(*c, "hash")]]
-        if not stale or attempt == 2:
-            break
-        got.update(rendered_records(tmp_path / str(attempt + 1), stale))
+    # The frames are rendered on one thread (backend.render_threads): on several, the light tracer's
+    # float32 atomics add in a varying order, and with the PSF film filter nearly every render of a
+    # case differs by a few ULP. The pixels' hash then changes only with the renderer.
+    got = rendered_records(tmp_path)
+    stale = [c for c in RENDERED_CASES if got[(*c, "hash")] != RENDERED[(*c, "hash")]]
     if stale:
-        pytest.skip(f"the renderer's pixels changed ({[c[0] for c in stale]}, in 3 renders each): regenerate the fingerprints "
+        pytest.skip(f"the renderer's pixels changed ({[c[0] for c in stale]}): regenerate the fingerprints "
                     "(this file's __main__ with --rendered) with the detector before your change")
     for key, want in RENDERED.items():
         if key[-1] != "hash":

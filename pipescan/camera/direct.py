@@ -285,7 +285,11 @@ class SplitEstimator:
         img = self.direct(seed)
         t1 = time.perf_counter()
         if self.split_depth >= 3:
-            img = img + self.gather(seed)
+            # the gather averages camera rays per pixel, outside the film's filter: the lens PSF
+            # is applied here (the direct dots got it from the film)
+            from .optics import apply_psf
+
+            img = img + apply_psf(self.gather(seed), self.r.camera.psf_sigma_px)
         t2 = time.perf_counter()
         if self.residual:
             full = np.array(mi.render(self.r.scene, spp=spp, seed=int(seed)), np.float64)

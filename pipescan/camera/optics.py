@@ -87,8 +87,9 @@ class CameraConfig:
         Mounting error: the true camera's rotation from its nominal pose, (yaw left, pitch down),
         degrees. Images are drawn from the true pose; detectors get the nominal one.
     psf_sigma_px : float
-        Lens point-spread function as a Gaussian of this sigma, pixels, applied to the image-plane
-        irradiance before the sensor (:func:`apply_psf`). It stands for aberrations, diffraction and
+        Lens point-spread function as a Gaussian of this sigma, pixels, in the film's reconstruction
+        filter (:func:`film_filter`: each light sample is splatted with it, convolved with the
+        pixel box, at its continuous position). It stands for aberrations, diffraction and
         any optical low-pass filter. Without it a laser dot far smaller than a pixel lands on a
         single Bayer site and vanishes on the other colours. Default 0.7 px: an estimate for a small
         M12 lens at f/2 (diffraction alone gives 0.42 lambda N = 0.55 um, 0.1 px of 5.75 um).
@@ -262,7 +263,11 @@ def pixel_pitch_m(cam: CameraConfig) -> float:
 
 
 def apply_psf(image: np.ndarray, sigma_px: float) -> np.ndarray:
-    """Blur with a normalised Gaussian PSF (energy preserving; edges reflected). (H, W[, C]) float."""
+    """Blur a pixel-integrated image with a normalised Gaussian PSF (energy preserving; edges reflected).
+
+    For light that reaches the image outside the film's filter (the split estimator's camera-side
+    gather, already a per-pixel box average): it is smooth, so blurring after the pixel box is
+    exact enough there. Sub-pixel dots go through the film (:func:`film_filter`). (H, W[, C])."""
     if sigma_px <= 0:
         return image
     import cv2
@@ -282,6 +287,20 @@ def apply_distortion(image: np.ndarray, geom: RenderGeometry) -> np.ndarray:
                      borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
+def film_filter(cam: CameraConfig) -> dict:
+    """The film's reconstruction filter: the lens PSF convolved with the pixel's box aperture.
+
+    A light-tracer sample is splatted onto the pixels around its continuous image position with
+    these weights (normalised: flux is preserved), so a dot smaller than a pixel keeps its sub-pixel
+    position in the image. Blurring a box-filtered image afterwards cannot: the dot has already
+    landed in one pixel, and its centroid is locked to that pixel's centre (up to 0.5 px off).
+    PSF (x) box is approximated by one Gaussian of variance sigma^2 + 1/12 px^2 (the box's variance);
+    ``psf_sigma_px: 0`` keeps the plain box (each sample in one pixel)."""
+    if cam.psf_sigma_px <= 0:
+        return {"type": "box"}
+    return {"type": "gaussian", "stddev": float(np.sqrt(cam.psf_sigma_px**2 + 1.0 / 12.0))}
+
+
 def sensor_dict(cam: CameraConfig, geom: RenderGeometry, to_world: np.ndarray, spp: int, mode: str = "rgb") -> dict:
     """Mitsuba sensor dict (perspective or thinlens) with a box-filtered float32 film."""
     import mitsuba as mi
@@ -290,7 +309,7 @@ def sensor_dict(cam: CameraConfig, geom: RenderGeometry, to_world: np.ndarray, s
         "type": "hdrfilm",
         "width": int(geom.width),
         "height": int(geom.height),
-        "rfilter": {"type": "box"},  # each sample lands in one pixel: flux and centroids preserved
+        "rfilter": film_filter(cam),
         "pixel_format": "luminance" if mode == "mono" else "rgb",
         "component_format": "float32",
     }

@@ -420,8 +420,8 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
                  dot_radius_px: float = 3.0, guard_px: float = 4.0) -> dict:
     """Monte Carlo noise of ``renderer`` against ``sensor`` temporal noise, in the dots and the background.
 
-    Two renders of one scene with independent sampler seeds ``A``, ``B`` (R channel, after the
-    camera PSF ``psf_sigma_px``, as the sensor sees them): the per-pixel render variance is
+    Two renders of one scene with independent sampler seeds ``A``, ``B`` (R channel, through the
+    camera PSF ``psf_sigma_px`` that the film's filter applies, as the sensor sees them): the per-pixel render variance is
     ``var(A - B) / 2`` (the two are independent and unbiased), the mean ``(A + B) / 2``. Both are
     taken to DN with the EMVA chain's slope (:func:`dn_per_radiance`, red site), and compared with
     :func:`sensor_temporal_sigma_dn` at that mean. Regions: **dots** = pixels within
@@ -433,8 +433,6 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
 
     Returns ``{"dots": {...}, "background": {...}, "spp", "seconds_per_frame"}``.
     """
-    from .optics import apply_psf
-
     spp = renderer.spp if spp is None else int(spp)
     old = renderer.spp
     renderer.spp = spp
@@ -444,8 +442,7 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
         dt = (time.perf_counter() - t0) / 2
     finally:
         renderer.spp = old
-    sig = renderer.camera.psf_sigma_px
-    A, B = (apply_psf(np.asarray(i, np.float64)[..., None], sig)[..., 0] for i in imgs)
+    A, B = (np.asarray(i, np.float64) for i in imgs)  # the film's filter has applied the PSF
     lam = renderer.laser.wavelength_nm * 1e-9
     f = renderer.camera.f_number
     g = dn_per_radiance(sensor, f, lam)

@@ -47,6 +47,7 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 from __future__ import annotations
 
 import functools
+import warnings
 
 import cv2
 import numpy as np
@@ -77,6 +78,82 @@ def bayer_matched_filter(red: np.ndarray, mask: np.ndarray, sigma_px: float, den
 
 def bayer_denominator(mask: np.ndarray, sigma_px: float) -> np.ndarray:
     return np.maximum(cv2.GaussianBlur(mask, (0, 0), sigma_px / np.sqrt(2.0)), 1e-6).astype(np.float32)
+
+
+def fit_spots_on_sites(img: np.ndarray, mask: np.ndarray, uv: np.ndarray, sigma_px: float, half: int = 3,
+                       iterations: int = 6, saturation: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares fit of a Gaussian spot (background, amplitude, position) to the measured sites
+    of a mosaic around each ``uv``: the sub-pixel position of a dot that the red sites undersample.
+
+    The red sites of a Bayer mosaic lie 2 px apart; a dot's image (the lens PSF times the pixel box,
+    sigma ~0.76 px) is narrower than that, so any weighted centroid of the red samples, or of an
+    image interpolated from them, is pulled toward the nearest red site (0.2 px rms on rendered
+    IMX477 frames). The spot's shape is known, so its position is a 4-parameter least-squares fit
+    to the ``(2 half + 1)^2`` window's red samples (Gauss-Newton with a little Levenberg damping,
+    vectorised over the dots). A dot with a site at or above ``saturation`` keeps its start: its
+    clipped top says nothing of its shape, and fitting the tails alone (censored least squares) was
+    measured worse than the centroid on rendered IMX477 dots at 1 mW, which clip at ~10x the
+    full well (rms 0.52 against 0.23 px): their tails, 2-3 px out, are where the lens PSF is least
+    known (the film's Gaussian is truncated at 4 sigma; a real lens's tails are not Gaussian).
+
+    ``img``: (h, w) float, the raw values on the sites where ``mask`` is 1; ``uv``: (m, 2) start
+    positions in the same pixel coordinates (array index = pixel centre). Returns the fitted (m, 2)
+    positions and an (m,) mask of fits that converged: no clipped site, no other ``uv`` within
+    ``2 half`` px, at least 6 sites, a positive amplitude, and within 1.5 px of the start
+    (elsewhere the start is kept)."""
+    uv = np.asarray(uv, float)
+    m = len(uv)
+    if m == 0:
+        return uv.copy(), np.zeros(0, bool)
+    h, w = img.shape
+    s2 = float(sigma_px) ** 2
+    c0 = np.rint(uv).astype(int)
+    dy, dx = np.mgrid[-half:half + 1, -half:half + 1]
+    X = c0[:, :1] + dx.ravel()[None]
+    Y = c0[:, 1:] + dy.ravel()[None]
+    inside = (X >= 0) & (X < w) & (Y >= 0) & (Y < h)
+    Xc, Yc = np.clip(X, 0, w - 1), np.clip(Y, 0, h - 1)
+    z = img[Yc, Xc].astype(float)
+    wt = (mask[Yc, Xc] > 0) & inside
+    clipped = (wt & (z >= saturation)).any(1)
+    n_sites = wt.sum(1)
+    zw = np.where(wt, z, np.nan)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a window with no site: not fitted (ok False)
+        c = np.nan_to_num(np.nanmin(zw, 1))
+        A = np.nan_to_num(np.nanmax(zw, 1)) - c
+    x, y = uv[:, 0].copy(), uv[:, 1].copy()
+    # a neighbour within 2 half px puts its spot in the window: such a dot keeps its start (on a
+    # dense ring, 3 px apart, a joint fit of the undersampled spots did not converge)
+    dist = np.hypot(uv[:, None, 0] - uv[None, :, 0], uv[:, None, 1] - uv[None, :, 1])
+    np.fill_diagonal(dist, np.inf)
+    crowded = dist.min(1) < 2 * half
+    c, A, x, y = _gauss_newton(z, wt, X, Y, c, A, x, y, s2, iterations)
+    out = np.stack([x, y], 1)
+    ok = ~clipped & ~crowded & (n_sites >= 6) & (A > 0) & np.isfinite(out).all(1) & (np.hypot(*(out - uv).T) < 1.5)
+    out[~ok] = uv[~ok]
+    return out, ok
+
+
+def _gauss_newton(z, wt, X, Y, c, A, x, y, s2, iterations):
+    """Gauss-Newton steps of the spot model ``c + A exp(-|p - (x, y)|^2 / 2 s2)`` on the sites ``wt``."""
+    W = wt.astype(float)
+    eye = np.eye(4)
+    for _ in range(iterations):
+        ex, ey = X - x[:, None], Y - y[:, None]
+        k = np.exp(-(ex * ex + ey * ey) / (2 * s2))
+        r = z - (c[:, None] + A[:, None] * k)
+        J = np.stack([np.ones_like(k), k, A[:, None] * k * ex / s2, A[:, None] * k * ey / s2], -1)
+        JW = J * W[..., None]
+        H = np.einsum("mki,mkj->mij", JW, J)
+        g = np.einsum("mki,mk->mi", JW, np.where(wt, r, 0.0))
+        H = H + 1e-6 * np.einsum("mii->mi", H)[:, :, None] * eye + 1e-12 * eye
+        with np.errstate(all="ignore"):
+            d = np.linalg.solve(H, g[..., None])[..., 0]
+        d = np.nan_to_num(d)
+        d[:, 2:] = np.clip(d[:, 2:], -0.5, 0.5)  # a step of at most half a pixel
+        c, A, x, y = c + d[:, 0], A + d[:, 1], x + d[:, 2], y + d[:, 3]
+    return c, A, x, y
 
 
 def range_sign(geo) -> np.ndarray:

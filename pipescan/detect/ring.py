@@ -79,6 +79,8 @@ class RingConfig(SectorThresholds):
     bayer_blur_sigma_px: float
     bayer_raw: bool
     bayer_pattern: str
+    bayer_fit: bool
+    spot_sigma_px: float
     dot_candidates: int
     dot_strong_rel: float
     dot_continuity_window: int
@@ -112,6 +114,8 @@ class RingConfig(SectorThresholds):
             raise ConfigError(w, "channel", self.channel, "red, gray or max")
         if self.bayer_pattern not in ("RGGB", "BGGR", "GRBG", "GBRG"):
             raise ConfigError(w, "bayer_pattern", self.bayer_pattern, "RGGB, BGGR, GRBG or GBRG")
+        if not (np.isfinite(self.spot_sigma_px) and 0.1 <= self.spot_sigma_px <= 10):
+            raise ConfigError(w, "spot_sigma_px", self.spot_sigma_px, "a dot image sigma of 0.1 to 10 px")
         if not (isinstance(self.dot_candidates, int) and self.dot_candidates >= 1):
             raise ConfigError(w, "dot_candidates", self.dot_candidates, "an integer >= 1")
         if not (0 <= self.dot_strong_rel <= 1):
@@ -602,6 +606,14 @@ class RingDetector(Detector):
             con = pk - lb
             found &= con >= mrc * _median(con[found])
         uv[~found] = np.nan
+        if pattern and cfg.bayer_fit and cfg.channel == "red" and image.ndim == 3 and found.any():
+            # the red sites undersample a dot: fit its known shape to them (dots.fit_spots_on_sites)
+            red = image[y0:y1, x0:x1, 0]
+            sat = 0.98 * np.iinfo(red.dtype).max if np.issubdtype(red.dtype, np.integer) else np.inf
+            fi = np.flatnonzero(found)
+            fit, _ok = D.fit_spots_on_sites(red.astype(np.float32), D.red_site_mask(red.shape, pattern, x0, y0),
+                                            uv[fi] - (x0, y0), cfg.spot_sigma_px, saturation=sat)
+            uv[fi] = fit + (x0, y0)
         return uv, found, S, stats
 
     # -- the whole frame -------------------------------------------------------------------------
