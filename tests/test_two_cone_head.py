@@ -367,3 +367,27 @@ def test_per_unit_thresholds_keep_the_range_quantum():
     moved = [PipeScene(R, robot_offset_m=(0.005 * math.cos(a), 0.005 * math.sin(a)), robot_tilt_deg=(1.0, -1.0)) for a in (0.3, 1.9, 4.0)]
     labels = [det.detect(_quantised(range_frame(sc, HEAD, sigma_m=5e-5, seed=7))).label for sc in moved]
     assert labels == ["straight"] * 3, labels
+
+
+def test_one_lost_dot_of_a_cone_is_not_a_crack(cam):
+    """Each cone of the 127-beam two-cone head has 64 beams 5.6 deg apart, so min_run_deg (5 deg)
+    alone made one lost dot a 'crack' (the glints of polished steel: 6 of 27 rendered frames read
+    crack, diameter_change or t_junction from one stray or lost dot). ``min_run_beams: 2`` (ring's
+    preset) needs two; a real crack 40 mm long spans about 8 beams of each cone."""
+    det = make_detector("ring")
+    det.calibrate([cam.frame(PipeScene(R), noise_sigma=2.0, rng=np.random.default_rng(k))[0] for k in range(2)])
+    fr = cam.frame(PipeScene(R), noise_sigma=2.0, rng=np.random.default_rng(5), drop=(40,))[0]
+    assert not det.measure(fr)["found"][40]
+    assert det.detect(fr).label == "straight"
+    old = make_detector("ring", min_run_beams=1)
+    old.calibrate([cam.frame(PipeScene(R), noise_sigma=2.0, rng=np.random.default_rng(k))[0] for k in range(2)])
+    assert old.detect(fr).label == "crack"  # the rule before
+    crack = cam.frame(PipeScene(R, "crack"), noise_sigma=2.0, rng=np.random.default_rng(6))[0]
+    assert det.detect(crack).label == "crack"
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
+def test_min_run_beams_is_a_positive_integer(bad):
+    for name in ("ring", "beam-residual"):
+        with pytest.raises(ConfigError, match="min_run_beams"):
+            make_detector(name, min_run_beams=bad)

@@ -89,6 +89,7 @@ class BeamResidualConfig(SectorThresholds):
 
     def __post_init__(self):
         w = "detector 'beam-residual'"
+        self.check_sector_fields(w)
         for k, v in self.status_classes.items():
             if v not in _CLASS_CODE:
                 raise ConfigError(w, f"status_classes.{k}", v, f"one of {sorted(_CLASS_CODE)}")

@@ -110,6 +110,7 @@ class RingConfig(SectorThresholds):
 
     def __post_init__(self):
         w = "detector 'ring'"
+        self.check_sector_fields(w)
         if self.channel not in ("red", "gray", "max"):
             raise ConfigError(w, "channel", self.channel, "red, gray or max")
         if self.bayer_pattern not in ("RGGB", "BGGR", "GRBG", "GBRG"):

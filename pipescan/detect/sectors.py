@@ -30,7 +30,8 @@ Beam classes: ``ok`` (|residual| <= tol), ``far`` (residual > far_mm, or no retu
 says nothing). ``neutral`` beams deviating the same way by more than ``tol`` next to a ``near`` /
 ``far`` run join it (hysteresis: the inside of a bend sits at about ``near_mm``). Contiguous runs
 around the ring (circular, at the full beam resolution) of ``far`` or ``near`` beams at least
-``min_run_deg`` wide are the evidence.
+``min_run_deg`` wide, and of at least ``min_run_beams`` beams, are the evidence (on a two-cone
+head each cone's 64 beams lie 5.6 deg apart, so 5 deg alone would let one stray dot be a feature).
 
 Decision (first match wins)
     1. Too few valid beams -> ``unknown`` (a misaligned robot, an open end). Fewer than
@@ -70,6 +71,7 @@ class SectorThresholds:
     near_mm: float
     obstacle_mm: float
     min_run_deg: float
+    min_run_beams: int
     crack_max_width_deg: float
     crack_missing_frac: float
     min_valid_frac: float
@@ -101,7 +103,15 @@ class SectorThresholds:
     pose_min_gain_frac: float
     pose_fit_tilt: bool
 
-from ..labels import side_of_angle
+    def check_sector_fields(self, where: str) -> None:
+        """ConfigError naming the field for the sector rules' integer counts."""
+        from ..errors import ConfigError
+
+        if not (isinstance(self.min_run_beams, int) and not isinstance(self.min_run_beams, bool) and self.min_run_beams >= 1):
+            raise ConfigError(where, "min_run_beams", self.min_run_beams, "an integer >= 1 (beams)")
+
+
+from ..labels import side_of_angle  # noqa: E402
 
 OK, FAR, NEAR, NEUTRAL = 0, 1, 2, 3
 # input codes per beam
@@ -433,7 +443,7 @@ def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None,
     if order is None:
         order = basis.order if basis is not None else np.argsort(phi)
     spacing = 2 * np.pi / n
-    min_run = max(1, round(np.deg2rad(cfg.min_run_deg) / spacing))
+    min_run = max(cfg.min_run_beams, round(np.deg2rad(cfg.min_run_deg) / spacing))
     cs = cls[order]
     starts, lengths, rcodes = circular_runs(cs)
     dev = (rcodes == FAR) | (rcodes == NEAR)

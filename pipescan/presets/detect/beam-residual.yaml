@@ -14,6 +14,7 @@ far_mm: 1.0              # residual > far: the wall is missing or further (openi
 near_mm: 0.5             # residual < -near: something is nearer (dent or obstacle)
 obstacle_mm: 3.0         # a near run at least this deep is an obstacle, else a dent (diameter_change)
 min_run_deg: 5.0         # runs narrower than this are noise (>= 1 beam always)
+min_run_beams: 1         # ... and of fewer beams (1: an 8-beam ring still sees a crack that one beam falls in)
 crack_max_width_deg: 30.0   # a far run no wider than this, mostly missing returns, is a crack
 crack_missing_frac: 0.5
 min_valid_frac: 0.25     # fewer valid beams than this fraction -> unknown
