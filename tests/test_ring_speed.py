@@ -143,7 +143,7 @@ SYNTHETIC = {
     ('gray', 'raw'): ('straight', (), 99.998682093, '0x7fffffffffffffffffffffffffffffff', 60634.02921709, 45533.136499772),
     ('bayer_flag', 'plain'): ('straight', (), 100.022867149, '0x7fffffffffffffffffffffffffffffff', 60635.335603398, 45532.782807087),
     ('bayer_flag', 'cal'): ('straight', (), 100.022867149, '0x7fffffffffffffffffffffffffffffff', 60635.335603398, 45532.782807087),
-    ('bayer_flag', 'raw'): ('crack', ('down',), 99.931900117, '0x2abfeffd7affdfffffffffffefbffffb', 52988.693540859, 40035.002174978),
+    ('bayer_flag', 'raw'): ('crack', ('down',), 99.933014241, '0x2abfeffd7affdfffffffffffefbffffb', 52988.727065921, 40035.054455059),
 }
 
 

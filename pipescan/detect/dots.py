@@ -47,7 +47,6 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 from __future__ import annotations
 
 import functools
-import warnings
 
 import cv2
 import numpy as np
@@ -81,7 +80,7 @@ def bayer_denominator(mask: np.ndarray, sigma_px: float) -> np.ndarray:
 
 
 def fit_spots_on_sites(img: np.ndarray, mask: np.ndarray, uv: np.ndarray, sigma_px: float, half: int = 3,
-                       iterations: int = 6, saturation: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+                       iterations: int = 4, saturation: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares fit of a Gaussian spot (background, amplitude, position) to the measured sites
     of a mosaic around each ``uv``: the sub-pixel position of a dot that the red sites undersample.
 
@@ -117,41 +116,48 @@ def fit_spots_on_sites(img: np.ndarray, mask: np.ndarray, uv: np.ndarray, sigma_
     wt = (mask[Yc, Xc] > 0) & inside
     clipped = (wt & (z >= saturation)).any(1)
     n_sites = wt.sum(1)
-    zw = np.where(wt, z, np.nan)
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a window with no site: not fitted (ok False)
-        c = np.nan_to_num(np.nanmin(zw, 1))
-        A = np.nan_to_num(np.nanmax(zw, 1)) - c
-    x, y = uv[:, 0].copy(), uv[:, 1].copy()
     # a neighbour within 2 half px puts its spot in the window: such a dot keeps its start (on a
     # dense ring, 3 px apart, a joint fit of the undersampled spots did not converge)
     dist = np.hypot(uv[:, None, 0] - uv[None, :, 0], uv[:, None, 1] - uv[None, :, 1])
     np.fill_diagonal(dist, np.inf)
     crowded = dist.min(1) < 2 * half
-    c, A, x, y = _gauss_newton(z, wt, X, Y, c, A, x, y, s2, iterations)
-    out = np.stack([x, y], 1)
-    ok = ~clipped & ~crowded & (n_sites >= 6) & (A > 0) & np.isfinite(out).all(1) & (np.hypot(*(out - uv).T) < 1.5)
-    out[~ok] = uv[~ok]
+    out = uv.copy()
+    ok = ~clipped & ~crowded & (n_sites >= 6)
+    todo = np.flatnonzero(ok)
+    if len(todo):
+        # the window's sites first (a quarter of its pixels on a Bayer mosaic), the rest padding
+        K = int(n_sites[todo].max())
+        sel = np.argsort(~wt[todo], axis=1, kind="stable")[:, :K]
+        Xs, Ys, zs, ws = (np.take_along_axis(a[todo], sel, 1) for a in (X, Y, z, wt))
+        zw = np.where(ws, zs, np.nan)
+        c, A = np.nanmin(zw, 1), np.nanmax(zw, 1)
+        A = A - c
+        c, A, x, y = _gauss_newton(zs, ws, Xs, Ys, c, A, uv[todo, 0].copy(), uv[todo, 1].copy(), s2, iterations)
+        fit = np.stack([x, y], 1)
+        good = (A > 0) & np.isfinite(fit).all(1) & (np.hypot(*(fit - uv[todo]).T) < 1.5)
+        out[todo[good]] = fit[good]
+        ok[todo[~good]] = False
     return out, ok
 
 
 def _gauss_newton(z, wt, X, Y, c, A, x, y, s2, iterations):
-    """Gauss-Newton steps of the spot model ``c + A exp(-|p - (x, y)|^2 / 2 s2)`` on the sites ``wt``."""
+    """Gauss-Newton steps of the spot model ``c + A exp(-|p - (x, y)|^2 / 2 s2)`` on the sites ``wt``
+    (a little Levenberg damping; steps of at most half a pixel)."""
     W = wt.astype(float)
     eye = np.eye(4)
     for _ in range(iterations):
         ex, ey = X - x[:, None], Y - y[:, None]
         k = np.exp(-(ex * ex + ey * ey) / (2 * s2))
-        r = z - (c[:, None] + A[:, None] * k)
-        J = np.stack([np.ones_like(k), k, A[:, None] * k * ex / s2, A[:, None] * k * ey / s2], -1)
-        JW = J * W[..., None]
-        H = np.einsum("mki,mkj->mij", JW, J)
-        g = np.einsum("mki,mk->mi", JW, np.where(wt, r, 0.0))
-        H = H + 1e-6 * np.einsum("mii->mi", H)[:, :, None] * eye + 1e-12 * eye
+        r = np.where(wt, z - (c[:, None] + A[:, None] * k), 0.0)
+        Ak = A[:, None] * k / s2
+        J = np.stack([W, k * W, Ak * ex * W, Ak * ey * W], 1)  # (m, 4, K), zero off the sites
+        H = J @ J.transpose(0, 2, 1)
+        g = (J @ r[..., None])[..., 0]
+        H = H + (1e-6 * np.diagonal(H, axis1=1, axis2=2))[:, :, None] * eye + 1e-12 * eye
         with np.errstate(all="ignore"):
             d = np.linalg.solve(H, g[..., None])[..., 0]
         d = np.nan_to_num(d)
-        d[:, 2:] = np.clip(d[:, 2:], -0.5, 0.5)  # a step of at most half a pixel
+        d[:, 2:] = np.clip(d[:, 2:], -0.5, 0.5)
         c, A, x, y = c + d[:, 0], A + d[:, 1], x + d[:, 2], y + d[:, 3]
     return c, A, x, y
 
