@@ -260,3 +260,23 @@ def test_bayer_frames_fit_unclipped_dots_only_when_enabled(cam):
     assert np.array_equal(plain, off, equal_nan=True)  # not Bayer: no fit
     with pytest.raises(Exception, match="spot_sigma_px"):
         make_detector("ring", spot_sigma_px=0.0)
+
+
+def test_ring_fits_the_dots_of_a_bayer_frame():
+    """A 32-dot ring (dots ~13 px apart, none crowded) as an RGGB sensor sees the red laser: full
+    signal on the red sites, 0.1 on the others, demosaiced by OpenCV (edge-aware, as the sensor
+    model does), the frame marked Bayer. ``ring`` with ``bayer_fit`` finds every dot within 0.05 px
+    rms of its truth; the centroid (``bayer_fit: false``) is pulled toward the red sites."""
+    cam = SyntheticCamera(ring=RingHead(count=32), sigma_px=float(np.sqrt(0.7**2 + 1 / 12)), amplitude=3000.0)
+    fr, tr = cam.frame(PipeScene(0.05), dtype=np.uint16, noise_sigma=4.0, rng=np.random.default_rng(11))
+    H, W = fr.image.shape[:2]
+    M = red_site_mask((H, W), "RGGB")
+    raw = np.round(fr.image[..., 0].astype(float) * np.where(M > 0, 1.0, 0.1)).astype(np.uint16)
+    rgb = cv2.cvtColor(raw, cv2.COLOR_BayerBG2RGB_EA)
+    bay = CameraFrame(rgb, {**fr.meta, "sensor": {**(fr.meta.get("sensor") or {}), "bayer": "RGGB"}})
+    err = {}
+    for fit in (True, False):
+        m = make_detector("ring", bayer_fit=fit).measure(bay)
+        assert m["found"].all()
+        err[fit] = np.sqrt(np.mean(np.sum((m["uv"] - tr["uv"]) ** 2, 1)))
+    assert err[True] < 0.05 and err[False] > 0.1, err

@@ -321,6 +321,22 @@ CATALOGUE: list[Bug] = [
         ("tests/test_tof_crosstalk.py::test_crosstalk_power_matches_radar_equation",),
     ),
     Bug(
+        "camera-film-box",
+        "Camera: the film's filter back to a box (the lens PSF no longer splatted: sub-pixel dots locked to pixel centres)",
+        "pipescan/camera/optics.py",
+        '    return {"type": "gaussian", "stddev": float(np.sqrt(cam.psf_sigma_px**2 + 1.0 / 12.0))}\n',
+        '    return {"type": "box"}\n',
+        ("tests/test_camera_direct.py::test_direct_centroids_match_projected_hits",),
+    ),
+    Bug(
+        "ring-bayer-fit-dropped",
+        "ring: the Bayer spot fit computed and not used (centroids pulled toward the red sites)",
+        "pipescan/detect/ring.py",
+        "            uv[fi] = fit + (x0, y0)\n",
+        "            uv[fi] = uv[fi] + 0 * fit\n",
+        ("tests/test_ring_dots.py::test_ring_fits_the_dots_of_a_bayer_frame",),
+    ),
+    Bug(
         "claim-dot-centroid-0.05px",
         "Claims without a test: dot centroids (docs: < 0.05 px; test was < 0.1 px): every centroid 0.05 px off in u",
         "pipescan/detect/ring.py",
