@@ -258,8 +258,14 @@ def test_bayer_frames_fit_unclipped_dots_only_when_enabled(cam):
     plain = make_detector("ring").measure(fr)["uv"]
     off = make_detector("ring", bayer_fit=False).measure(fr)["uv"]
     assert np.array_equal(plain, off, equal_nan=True)  # not Bayer: no fit
-    with pytest.raises(Exception, match="spot_sigma_px"):
-        make_detector("ring", spot_sigma_px=0.0)
+    from pipescan.errors import ConfigError
+
+    for field, bad in (("spot_sigma_px", 0.0), ("spot_sigma_px", "a"), ("bayer_fit", "yes"), ("bayer_raw", 1),
+                       ("pose_fit", "no")):
+        with pytest.raises(ConfigError, match=field):
+            make_detector("ring", **{field: bad})
+    with pytest.raises(ConfigError, match="pose_fit"):
+        make_detector("beam-residual", pose_fit="no")
 
 
 def test_ring_fits_the_dots_of_a_bayer_frame():

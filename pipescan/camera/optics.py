@@ -302,7 +302,7 @@ def film_filter(cam: CameraConfig) -> dict:
 
 
 def sensor_dict(cam: CameraConfig, geom: RenderGeometry, to_world: np.ndarray, spp: int, mode: str = "rgb") -> dict:
-    """Mitsuba sensor dict (perspective or thinlens) with a box-filtered float32 film."""
+    """Mitsuba sensor dict (perspective or thinlens) with a float32 film filtered by :func:`film_filter`."""
     import mitsuba as mi
 
     film = {

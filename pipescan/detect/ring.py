@@ -115,7 +115,11 @@ class RingConfig(SectorThresholds):
             raise ConfigError(w, "channel", self.channel, "red, gray or max")
         if self.bayer_pattern not in ("RGGB", "BGGR", "GRBG", "GBRG"):
             raise ConfigError(w, "bayer_pattern", self.bayer_pattern, "RGGB, BGGR, GRBG or GBRG")
-        if not (np.isfinite(self.spot_sigma_px) and 0.1 <= self.spot_sigma_px <= 10):
+        for f in ("bayer_fit", "bayer_raw"):
+            if not isinstance(getattr(self, f), bool):
+                raise ConfigError(w, f, getattr(self, f), "true or false")
+        if not (isinstance(self.spot_sigma_px, (int, float)) and not isinstance(self.spot_sigma_px, bool)
+                and np.isfinite(self.spot_sigma_px) and 0.1 <= self.spot_sigma_px <= 10):
             raise ConfigError(w, "spot_sigma_px", self.spot_sigma_px, "a dot image sigma of 0.1 to 10 px")
         if not (isinstance(self.dot_candidates, int) and self.dot_candidates >= 1):
             raise ConfigError(w, "dot_candidates", self.dot_candidates, "an integer >= 1")
@@ -609,11 +613,14 @@ class RingDetector(Detector):
         uv[~found] = np.nan
         if pattern and cfg.bayer_fit and cfg.channel == "red" and image.ndim == 3 and found.any():
             # the red sites undersample a dot: fit its known shape to them (dots.fit_spots_on_sites)
-            red = image[y0:y1, x0:x1, 0]
+            red = image[y0:y1, x0:x1, 0]  # (a view: the fit reads ~49 samples a dot)
             sat = 0.98 * np.iinfo(red.dtype).max if np.issubdtype(red.dtype, np.integer) else np.inf
+            mk = ("fit_mask", pattern, red.shape, x0, y0)
+            M = geo.__dict__.get("_dots_fit_mask")
+            if M is None or M[0] != mk:
+                M = geo.__dict__["_dots_fit_mask"] = (mk, D.red_site_mask(red.shape, pattern, x0, y0))
             fi = np.flatnonzero(found)
-            fit, _ok = D.fit_spots_on_sites(red.astype(np.float32), D.red_site_mask(red.shape, pattern, x0, y0),
-                                            uv[fi] - (x0, y0), cfg.spot_sigma_px, saturation=sat)
+            fit, _ok = D.fit_spots_on_sites(red, M[1], uv[fi] - (x0, y0), cfg.spot_sigma_px, saturation=sat)
             uv[fi] = fit + (x0, y0)
         return uv, found, S, stats
 

@@ -104,11 +104,14 @@ class SectorThresholds:
     pose_fit_tilt: bool
 
     def check_sector_fields(self, where: str) -> None:
-        """ConfigError naming the field for the sector rules' integer counts."""
+        """ConfigError naming the field for the sector rules' counts and switches."""
         from ..errors import ConfigError
 
         if not (isinstance(self.min_run_beams, int) and not isinstance(self.min_run_beams, bool) and self.min_run_beams >= 1):
             raise ConfigError(where, "min_run_beams", self.min_run_beams, "an integer >= 1 (beams)")
+        for f in ("pose_fit", "pose_fit_tilt"):
+            if not isinstance(getattr(self, f), bool):
+                raise ConfigError(where, f, getattr(self, f), "true or false")
 
 
 from ..labels import side_of_angle  # noqa: E402
