@@ -243,13 +243,44 @@ def hough_radii(dataset, max_calibration_frames: int) -> list:
 
 
 # ------------------------------------------------------------------------------ the page
-def _commit() -> str:
+def tree_modified(root: Path, excluded=()) -> bool | None:
+    """Whether tracked files of the git checkout ``root`` differ from its commit, leaving out the
+    paths in ``excluded`` (files or folders; those outside ``root`` are ignored). None: not a git
+    checkout, or git failed."""
+    import subprocess
+
+    root = Path(root).resolve()
+    pathspec = ["."]
+    for own in excluded:
+        try:
+            pathspec.append(f":(exclude){Path(own).resolve().relative_to(root)}")
+        except ValueError:  # outside the checkout: nothing to leave out
+            pass
+    try:
+        return bool(subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no", "--", *pathspec],
+            capture_output=True, text=True, timeout=10, check=True,
+            env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"}).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _commit(out: Path | None = None) -> str:
+    """The commit the page comes from, "with local changes" where tracked files differ from it.
+
+    The page's own outputs (``out/replication.md`` and ``out/replication/``) do not count: a second
+    run in one checkout rewrites them, and that is not a change to the code that made them."""
     from .render import source_revision
 
     rev = source_revision()
     if not rev:
         return "unknown (not a git checkout)"
-    return rev["commit"][:12] + (" with local changes" if rev["modified"] else "")
+    modified = rev["modified"]
+    if modified and out is not None:
+        own = (Path(out) / "replication.md", Path(out) / "replication")
+        narrowed = tree_modified(Path(__file__).resolve().parent.parent, own)
+        modified = modified if narrowed is None else narrowed
+    return rev["commit"][:12] + (" with local changes" if modified else "")
 
 
 def write_page(results: dict, out: Path, mode: str, command: str, elapsed_s: float, workers: int) -> Path:
@@ -262,7 +293,7 @@ def write_page(results: dict, out: Path, mode: str, command: str, elapsed_s: flo
     figs_final = out / "replication"
     tmp = Path(tempfile.mkdtemp(prefix=".replication.", dir=out))
     try:
-        text = build_page(results, tmp, "replication", mode=mode, command=command, commit=_commit(),
+        text = build_page(results, tmp, "replication", mode=mode, command=command, commit=_commit(out),
                           elapsed_s=elapsed_s, workers=workers)
         os.chmod(tmp, 0o755)
         old = None

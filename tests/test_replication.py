@@ -166,3 +166,31 @@ def test_pool_runs_one_task_here_and_keeps_one_process_pool_between_calls(monkey
     assert list(pool.map([6, 7])) == [(0, 60), (1, 70)] and [m.workers for m in made] == [1, 3, 3]
     one = RP._Pool(1)
     assert list(one.map([8, 9])) == [(0, 80), (1, 90)] and made[-1].workers == 1
+
+
+def test_the_pages_own_outputs_are_not_local_changes(tmp_path):
+    """A second run in one checkout rewrites docs/replication.md and its plots: the page must still
+    name a clean commit, while a change to anything else is still reported."""
+    import subprocess
+
+    from pipescan.replication import tree_modified
+
+    def git(*a):
+        subprocess.run(["git", "-C", str(tmp_path), *a], check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "docs" / "replication").mkdir(parents=True)
+    (tmp_path / "docs" / "replication.md").write_text("page\n")
+    (tmp_path / "docs" / "replication" / "a.png").write_text("plot\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", ".")
+    git("-c", "user.email=t@t", "-c", "user.name=t", "commit", "-qm", "init")
+    own = (tmp_path / "docs" / "replication.md", tmp_path / "docs" / "replication")
+    assert tree_modified(tmp_path, own) is False
+    (tmp_path / "docs" / "replication.md").write_text("page, run again\n")
+    (tmp_path / "docs" / "replication" / "a.png").write_text("plot, run again\n")
+    assert tree_modified(tmp_path, own) is False
+    assert tree_modified(tmp_path) is True  # the whole tree does see them
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert tree_modified(tmp_path, own) is True
+    assert tree_modified(tmp_path / "not_a_repo_child_of_nothing", own) is None
