@@ -16,7 +16,8 @@ Done when (issue 14): straight >= 95 %, |dD| <= 0.5 mm, |d offset| <= 0.5 mm, |d
 jig of known bore; ``--tof-only`` skips the camera renders. ``--cone-tilts 30 45`` renders a head
 with two cone angles (``ring_head.tilt_deg: [30, 45]``), whose two axial stations make the tilt
 observable (one cone, the default 30, cannot measure it: see ``fit_pipe_pose``). ``--exposure-s``
-sets the camera's exposure (at the default 33 ms the 1 mW dots clip on mill scale and rust). ``--average-m 0.2``
+sets the camera's exposure (at the default 33 ms the 1 mW dots clip on mill scale and rust), in seconds
+or ``auto`` (each case meters its first frame: ``camera.exposure_s: auto``). ``--average-m 0.2``
 scores the pose averaged over that much straight pipe behind each frame (``PoseHold(average_m=)``),
 on the frames whose window is full (``--spacing-m`` sets the frame spacing, ``--frames`` the count).
 """
@@ -42,7 +43,7 @@ segments:
 
 def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
                 spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2,
-                tof_preset: str = "vl53l4cd", exposure_s: float | None = None):
+                tof_preset: str = "vl53l4cd", exposure_s: float | str | None = None):
     """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`).
     ``camera=False``: the ToF ring only (the camera's detector is then not scored)."""
     from pipescan.dataset import load_run
@@ -59,13 +60,13 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
            "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": tof_preset}}
     if exposure_s is not None:
-        cfg["camera"]["exposure_s"] = float(exposure_s)
+        cfg["camera"]["exposure_s"] = exposure_s if exposure_s == "auto" else float(exposure_s)
     if not camera:
         for k in ("camera", "render", "sensor"):
             cfg.pop(k)
     cones = "" if len(cone_tilts) == 1 and cone_tilts[0] == 30 else "_c" + "-".join(f"{c:g}" for c in cone_tilts)
     step = ("" if spacing_m == 0.2 else f"_s{spacing_m:g}") + ("" if tof_preset == "vl53l4cd" else f"_{tof_preset}")
-    step += "" if exposure_s is None else f"_e{exposure_s:g}"
+    step += "" if exposure_s is None else "_eauto" if exposure_s == "auto" else f"_e{float(exposure_s):g}"
     out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{cones}{step}{'' if camera else '_tof'}"
     run(prepare(cfg), out, progress=False)
     return load_run(out)
@@ -97,6 +98,16 @@ def score(det, frames, kind: str, offset_mm: float, tilt_deg: float, average_m: 
     return {"straight": n_ok / max(len(scored), 1), "dD": dD, "dO": dO, "dT": dT, "models": "/".join(sorted(models)), "n": len(scored)}
 
 
+def _exposure(text: str):
+    """``--exposure-s``: a number of seconds or ``auto``."""
+    if text == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a number of seconds or 'auto'") from None
+
+
 def main(argv=None) -> list:
     from pipescan.detect import make_detector
 
@@ -112,8 +123,9 @@ def main(argv=None) -> list:
     ap.add_argument("--tof-only", action="store_true", help="render and score the ToF ring only (minutes instead of an hour)")
     ap.add_argument("--spacing-m", type=float, default=0.2, help="frame spacing along the pipe, m")
     ap.add_argument("--average-m", type=float, default=0.0, help="score the pose averaged over this much straight pipe (0: each frame's own)")
-    ap.add_argument("--exposure-s", type=float, default=None,
-                    help="camera.exposure_s (default: the camera's 0.033 s; IMX477 dots on mill scale and rust clip there)")
+    ap.add_argument("--exposure-s", type=_exposure, default=None,
+                    help="camera.exposure_s, seconds or 'auto' (metered on each case's first frame; default: the "
+                         "camera's 0.033 s; IMX477 dots on mill scale and rust clip there)")
     ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")

@@ -19,13 +19,24 @@ writer at a time holds the folder's lock (see docs/render.md). Sections of the c
     backend: {variant: null, mode: rgb}
     trajectory: {spacing_m: 0.1, max_frames: 8}      # pipescan.trajectory.TrajectoryConfig
     ring_head: {count: 127, radius_m: 0.015, tilt_deg: 30}
-    camera: {distance_behind_ring_m: 0.15, ...}      # pipescan.camera.optics.CameraConfig; omit for none
+    camera: {distance_behind_ring_m: 0.15, exposure_s: 0.033, ...}  # optics.CameraConfig; omit for none
     laser: {power_mW: 1, divergence_mrad: 1}         # pipescan.camera.lasers.LaserConfig
     led: {enabled: false}                            # pipescan.camera.lasers.LedRingConfig
     render: {spp: 2, max_depth: 8, integrator: ptracer}
-    sensor: {preset: imx477, exposure_s: 0.033}      # preset name or file, plus field overrides
+    sensor: {preset: imx477}                         # preset name or file, plus field overrides
     tof: {preset: vl53l4cd}                          # omit for no ToF ring
     limits: {max_pixels: 16777216, ...}              # resource caps (LIMITS), overridable
+
+Exposure: ``camera.exposure_s`` is a number of seconds or ``auto``. With ``auto`` the run meters its
+first frame (frame index 0, the first rendered) from its radiance before the sensor
+(:func:`auto_exposure_for`, :func:`pipescan.camera.sensor.auto_exposure`: the brightest pixel's mean
+charge reaches ``camera.auto_exposure_target`` of saturation, clamped to ``auto_exposure_min_s`` ..
+``auto_exposure_max_s``) and exposes every frame for that one number: a pure function of scene,
+config and seed. It is written to ``DIR/exposure.json`` (atomically, before frame 0's JSON) and to
+the manifest's ``exposure``; ``--resume`` reads it back (bit for bit) instead of metering again, or,
+when the file is gone but frame 0 is complete, meters frame 0's EXR again (the same float32
+radiance). Frames record the number (``camera.exposure_s``, ``camera.sensor.exposure_s``), never
+``auto``; the config hash keeps ``auto``. See docs/camera.md.
 
 Any key can be overridden on the command line: ``--set camera.distance_behind_ring_m=0.3``.
 Per-frame seeds are derived from the run seed with ``numpy.random.SeedSequence`` (frame index as
@@ -64,6 +75,8 @@ LIMITS = {
     "max_frames": 100_000,          # frames in one run
     "max_spp": 4096,                # camera samples per pixel
 }
+AUTO_EXPOSURE_FIELDS = ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s")
+EXPOSURE_FILE = "exposure.json"  # the exposure a run with camera.exposure_s: auto chose
 BYTES_PER_PIXEL = 64  # a rough peak: radiance, film, PSF and sensor buffers in float32/float64
 log = logging.getLogger("pipescan.render")
 
@@ -277,6 +290,10 @@ def prepare(cfg: dict) -> RunSetup:
         check_fields(SensorConfig, s, "sensor", finite=False)
         check_fields(O.CameraConfig, cfg["camera"], "camera")
         cam = dict(cfg["camera"])
+        probe = _dataclass(O.CameraConfig, cam, "camera")  # exposure_s and the auto-exposure limits, before the sensor
+        # With exposure_s: auto the sensor holds the longest allowed exposure until the run has metered
+        # its first frame (run()); its resolved config records "auto" (resolved_config).
+        exposure = probe.auto_exposure_max_s if probe.auto_exposure else float(probe.exposure_s)
         w_px, h_px = cam.get("width", O.CameraConfig.width), cam.get("height", O.CameraConfig.height)
         if w_px * h_px > lim["max_pixels"]:
             gb = w_px * h_px * BYTES_PER_PIXEL / 1e9
@@ -284,7 +301,7 @@ def prepare(cfg: dict) -> RunSetup:
                               f"at most {lim['max_pixels']} pixels (limits.max_pixels; this image would need roughly "
                               f"{gb:.1f} GB of memory: raise the limit in the config's 'limits' section or with "
                               "PIPESCAN_LIMIT_MAX_PIXELS)")
-        sensor = load_sensor_preset(preset, **(file_values | s | {"exposure_s": float(cam.get("exposure_s", O.CameraConfig.exposure_s))}))
+        sensor = load_sensor_preset(preset, **(file_values | s | {"exposure_s": exposure}))
         # One pixel for optics and sensor: the image's pixel is the sensor preset's pixel, so the
         # sensor's width follows from its pitch unless the config gives one that agrees.
         width_px = cam.get("width", O.CameraConfig.width)
@@ -429,11 +446,17 @@ def resolved_config(setup: RunSetup) -> dict:
     def d(x):
         return None if x is None else dataclasses.asdict(x)
 
+    camera, sensor = d(setup.camera), d(setup.sensor)
+    if camera is not None and setup.camera.auto_exposure:
+        sensor["exposure_s"] = "auto"  # chosen by the run (exposure.json), not by the config
+    elif camera is not None:  # a fixed exposure: the hash of a config that predates auto exposure is unchanged
+        for k in AUTO_EXPOSURE_FIELDS:
+            camera.pop(k)
     return {
         "network": setup.network.summary() | {"chord_tol_m": setup.network.chord_tol_m, "source": setup.network.spec.source,
                                               "spec_sha256": _file_sha256(setup.network.spec.source)},
-        "trajectory": d(setup.trajectory), "ring_head": d(setup.ring), "camera": d(setup.camera),
-        "laser": d(setup.laser), "led": d(setup.led), "render": setup.render, "sensor": d(setup.sensor),
+        "trajectory": d(setup.trajectory), "ring_head": d(setup.ring), "camera": camera,
+        "laser": d(setup.laser), "led": d(setup.led), "render": setup.render, "sensor": sensor,
         "tof": None if setup.tof is None else setup.tof.as_dict(),
         "backend": {"variant": setup.backend[0], "mode": setup.backend[1]},
         "seed": setup.seed,
@@ -617,11 +640,29 @@ def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False
         old = read_manifest(out) or {}
         manifest["created"] = old.get("created", manifest["created"])
         manifest["resumed"] = old.get("resumed", 0) + 1
+    meter = None
+    if setup.camera is not None and setup.camera.auto_exposure:
+        def meter(k, rad, source="render"):
+            """Choose the run's exposure from frame ``k``'s radiance and record it before any frame uses it."""
+            rec = {"mode": "auto", "frame": int(k), "source": source, "config_sha256": chash} | auto_exposure_for(setup, rad)
+            write_json(out / EXPOSURE_FILE, rec)
+            manifest["exposure"] = rec
+            write_manifest(out, manifest)
+            return rec["exposure_s"]
+
+        k0 = frame_list[0][0]
+        rec = read_exposure(out, chash) if resume else None
+        if rec is None and k0 in done:  # frame 0 is on disk but its exposure is not: meter its EXR again
+            rec = {"exposure_s": meter(k0, read_radiance(fdir / f"cam_{k0:05d}.exr"), source="exr")}
+        if rec is not None:
+            manifest["exposure"] = rec
+            setup = with_exposure(setup, rec["exposure_s"])
+            meter = None
     manifest["frames_done"] = len(done)
     write_manifest(out, manifest)
     fdir.mkdir(exist_ok=True)
     try:
-        stats = _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress)
+        stats = _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress, meter)
         stats["load_s"] = t_load
         from .tables import write_tables
 
@@ -637,14 +678,69 @@ def run(setup: RunSetup, out: Path, progress=True, overwrite=False, resume=False
     return stats
 
 
-def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress) -> dict:
+def _render_frames(setup, out, fdir, frame_list, done, chash, renderer, tof_sim, progress, meter=None) -> dict:
     from .io import WriteQueue
 
     with WriteQueue() as writes:  # leaving it waits for every write and raises the first failed one
-        return _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes)
+        return _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes, meter)
 
 
-def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes) -> dict:
+def with_exposure(setup: RunSetup, exposure_s: float) -> RunSetup:
+    """A copy of ``setup`` whose sensor exposes for ``exposure_s`` (the caller's setup is left as it
+    is: its config hash, which names the dataset, still says ``auto``)."""
+    return dataclasses.replace(setup, sensor=dataclasses.replace(setup.sensor, exposure_s=float(exposure_s)))
+
+
+def _radiance_in(setup: RunSetup, rad):
+    """The frame's radiance as the sensor model takes it: (H, W, 3) for a colour sensor, else (H, W)."""
+    return rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
+
+
+def auto_exposure_for(setup: RunSetup, rad) -> dict:
+    """The exposure ``camera.exposure_s: auto`` chooses from a frame's radiance ``rad`` (H, W, C)
+    (:func:`pipescan.camera.sensor.auto_exposure`, with the camera's target and limits and the
+    firefly guard of its film, :func:`pipescan.camera.optics.peak_neighbour_ratio`). The radiance is
+    taken as float32, as ``cam_NNNNN.exr`` stores it, so metering the EXR again gives the same number."""
+    from .camera.optics import peak_neighbour_ratio
+    from .camera.sensor import auto_exposure
+
+    cam = setup.camera
+    rad = np.asarray(rad, dtype=np.float32)
+    return auto_exposure(_radiance_in(setup, rad), setup.sensor, cam.f_number, _sensor_wavelengths(setup),
+                         cam.auto_exposure_target, cam.auto_exposure_min_s, cam.auto_exposure_max_s,
+                         peak_neighbour_ratio(cam))
+
+
+def read_radiance(path) -> np.ndarray:
+    """A ``cam_NNNNN.exr`` as the (H, W, C) float32 radiance the frame loop wrote (C = 1 or 3)."""
+    from .io import read_exr
+
+    ch = read_exr(path)
+    if "RGB" in ch:  # OpenEXR hands R, G, B back as one (H, W, 3) layer
+        return np.asarray(ch["RGB"], dtype=np.float32)
+    names = [c for c in ("R", "G", "B") if c in ch]
+    if not names:
+        raise ValueError(f"{path}: no R, G, B or RGB channel (has {sorted(ch)})")
+    return np.stack([np.asarray(ch[c], dtype=np.float32) for c in names], axis=-1)
+
+
+def read_exposure(out: Path, chash: str) -> dict | None:
+    """The exposure an auto-exposure run chose (``exposure.json``), or None when there is none for
+    this config (missing, unreadable, another config's, or not a positive number)."""
+    import json
+
+    try:
+        rec = json.loads((Path(out) / EXPOSURE_FILE).read_text())
+    except (OSError, ValueError):
+        return None
+    t = rec.get("exposure_s") if isinstance(rec, dict) else None
+    if rec is None or not isinstance(rec, dict) or rec.get("config_sha256") != chash or isinstance(t, bool) \
+            or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
+        return None
+    return rec
+
+
+def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chash, writes, meter=None) -> dict:
     from .io import write_exr, write_json, write_npz, write_png
     from .rng import child_int, child_rng, child_seed
 
@@ -678,13 +774,23 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
             rad = rad if rad.ndim == 3 else rad[..., None]
             chans = {"R": rad[..., 0]} if rad.shape[-1] == 1 else {"R": rad[..., 0], "G": rad[..., 1], "B": rad[..., 2]}
             writes.submit(write_exr, fdir / f"cam_{k:05d}.exr", {c: a.copy() for c, a in chans.items()})
+            if meter is not None:  # exposure_s: auto, and this is the run's first frame (run() saw to it)
+                if k != frame_list[0][0]:
+                    raise RuntimeError(f"auto exposure: frame {k} would be exposed before frame {frame_list[0][0]} was metered")
+                setup = with_exposure(setup, meter(k, rad))
+                meter = None
             # The lens PSF is already in the image: the film splats each sample with it (film_filter).
-            radiance_in = rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
+            radiance_in = _radiance_in(setup, rad)
             sens = simulate(radiance_in, setup.sensor, setup.camera.f_number, _sensor_wavelengths(setup),
                             child_rng(setup.seed, "sensor", k))  # fixed pattern: the preset's camera serial
             writes.submit(write_png, fdir / f"cam_{k:05d}.png", to_png_array(sens.get("rgb", sens["dn"]), setup.sensor))
             meta["camera"] = img["meta"] | {"sensor_preset": setup.sensor.name, "sensor": dataclasses.asdict(setup.sensor),
                                             "render_seed": seed_k, "sensor_seed_key": ["sensor", k]}
+            # the exposure the sensor used: the configured one, or the one auto exposure chose (never "auto")
+            meta["camera"]["exposure_s"] = setup.sensor.exposure_s
+            if setup.camera.auto_exposure:
+                meta["camera"]["camera"] = dict(meta["camera"]["camera"], exposure_s=setup.sensor.exposure_s)
+                meta["camera"]["exposure_auto"] = True
             # A rigid camera boom does not follow a bend: say so when the camera has left the bore.
             # Outside: the camera is not in the bore (behind the open entrance, past an open end,
             # in or beyond the wall), or a wall lies between it and the robot.

@@ -56,6 +56,10 @@ def config_schema() -> dict:
     sensor = dataclass_schema(SensorConfig, finite=False, skip=("exposure_s",))
     sensor["properties"]["preset"] = {"type": "string", "description": "a preset name or a .yaml path"}
     tof = dataclass_schema(ToFPreset, finite=False)
+    camera = dataclass_schema(CameraConfig)
+    # a number of seconds or "auto" (metered on the first frame); the annotation says only float | str
+    camera["properties"]["exposure_s"] = {"anyOf": [{"type": "number", "exclusiveMinimum": 0}, {"const": "auto"}],
+                                          "description": "exposure time, s, or 'auto'"}
     tof["properties"]["preset"] = {"type": "string", "description": "a preset name or a .yaml path"}
     props = {
         "network": {"type": "string", "description": "a scene name (scenes/) or the path of a spec .yaml"},
@@ -66,7 +70,7 @@ def config_schema() -> dict:
                     "properties": {"variant": {"type": ["string", "null"]}, "mode": {"enum": ["rgb", "spectral", "mono"]}}},
         "trajectory": dataclass_schema(TrajectoryConfig),
         "ring_head": dataclass_schema(RingHead),
-        "camera": dataclass_schema(CameraConfig),
+        "camera": camera,
         "laser": dataclass_schema(LaserConfig),
         "led": dataclass_schema(LedRingConfig),
         "render": {"type": "object", "additionalProperties": False,

@@ -28,6 +28,17 @@ Both measure radiance: a pixel's value is the mean radiance (W m^-2 sr^-1) arriv
 footprint, independent of exposure and aperture. Turning radiance into electrons (exposure, pixel
 area, f-number, QE) is the sensor model's job (:mod:`pipescan.camera.sensor`).
 
+Auto exposure
+-------------
+``exposure_s: auto`` makes the run meter its first frame (frame index 0 of the trajectory, the
+first one rendered) from that frame's radiance before the sensor: each sensor pixel's mean charge
+rate (e-/s, the sensor model's own chain at 1 s: camera equation, QE per Bayer site, PRNU, dark
+current), its maximum after isolated Monte Carlo fireflies are capped (:func:`peak_neighbour_ratio`),
+and ``t = auto_exposure_target * saturation / peak`` clamped to ``[auto_exposure_min_s,
+auto_exposure_max_s]`` (a black frame: the maximum). The run keeps that one exposure for every frame,
+stores it in ``exposure.json`` and the manifest, and reads it back on ``--resume``
+(:mod:`pipescan.render`). Every frame's metadata records the number, never ``"auto"``.
+
 Distortion
 ----------
 OpenCV coefficients ``(k1, k2, p1, p2, k3)``. The renderer draws an ideal pinhole image (padded so
@@ -48,6 +59,16 @@ from ..frames import camera_to_robot
 
 MODELS = ("pinhole", "thinlens")
 _CV_FROM_MITSUBA = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def _finite_number(v) -> bool:
+    """A real, finite number (not a bool, not a string)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        return False
+    try:
+        return bool(np.isfinite(float(v)))
+    except (OverflowError, ValueError):
+        return False
 
 
 @dataclass(frozen=True)
@@ -73,8 +94,17 @@ class CameraConfig:
         Distance d from the camera's centre of projection back from the ring plane, metres.
     dist : tuple of 5 float
         OpenCV distortion ``(k1, k2, p1, p2, k3)``; zeros for none.
-    exposure_s : float
-        Exposure time, seconds (metadata for the sensor model; radiance does not depend on it).
+    exposure_s : float or "auto"
+        Exposure time, seconds (for the sensor model; radiance does not depend on it), or
+        ``"auto"``: the run meters its first frame and picks one exposure for every frame
+        (:func:`pipescan.camera.sensor.auto_exposure`; see "Auto exposure" below).
+    auto_exposure_target : float
+        With ``exposure_s: auto``, the fraction of the sensor's saturation charge (the full well or
+        the ADC's largest DN, whichever is less) that the brightest metered pixel of the first frame
+        should reach, 0 < x <= 1 (default 0.5: headroom for the other frames' brighter dots).
+    auto_exposure_min_s, auto_exposure_max_s : float
+        The limits of the chosen exposure, seconds (default 1e-5 and 0.033, the study's frame
+        time at 30 fps); 0 < min <= max <= 3600.
     near_clip_m, far_clip_m : float
         Clip distances, metres.
     mount : {"rigid", "path"}
@@ -105,13 +135,16 @@ class CameraConfig:
     focus_distance_m: float = 0.25
     distance_behind_ring_m: float = 0.15
     dist: tuple = field(default=(0.0, 0.0, 0.0, 0.0, 0.0))
-    exposure_s: float = 0.033
+    exposure_s: float | str = 0.033
     near_clip_m: float = 1e-3
     far_clip_m: float = 1e3
     psf_sigma_px: float = 0.7
     mount: str = "rigid"
     mount_offset_m: tuple = (0.0, 0.0)
     mount_tilt_deg: tuple = (0.0, 0.0)
+    auto_exposure_target: float = 0.5
+    auto_exposure_min_s: float = 1e-5
+    auto_exposure_max_s: float = 0.033
 
     def __post_init__(self):
         w = "camera"
@@ -135,8 +168,17 @@ class CameraConfig:
                 "distance_behind_ring_m", self.distance_behind_ring_m, "a distance >= 0 m behind the ring")
         require(len(self.dist) == 5 and all(np.isfinite(c) for c in self.dist), w, "dist", self.dist,
                 "5 finite OpenCV coefficients (k1, k2, p1, p2, k3)")
-        require(np.isfinite(self.exposure_s) and self.exposure_s > 0, w, "exposure_s", self.exposure_s,
-                "an exposure time > 0 s")
+        e = self.exposure_s
+        require(e == "auto" or (_finite_number(e) and 0 < e <= 3600), w, "exposure_s", e,
+                "an exposure time 0 < t <= 3600 s, or 'auto' (metered on the first frame)")
+        for name in ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s"):
+            require(_finite_number(getattr(self, name)), w, name, getattr(self, name), "a finite number")
+        require(0 < self.auto_exposure_target <= 1, w, "auto_exposure_target", self.auto_exposure_target,
+                "a fraction of the saturation signal, 0 < x <= 1")
+        require(0 < self.auto_exposure_max_s <= 3600, w, "auto_exposure_max_s", self.auto_exposure_max_s,
+                "an exposure time 0 < t <= 3600 s")
+        require(0 < self.auto_exposure_min_s <= self.auto_exposure_max_s, w, "auto_exposure_min_s",
+                self.auto_exposure_min_s, f"an exposure time 0 < t <= auto_exposure_max_s ({self.auto_exposure_max_s:g} s)")
         require(0 < self.near_clip_m < self.far_clip_m, w, "near_clip_m", self.near_clip_m,
                 "0 < near_clip_m < far_clip_m")
         require(np.isfinite(self.psf_sigma_px) and 0 <= self.psf_sigma_px <= 20, w, "psf_sigma_px", self.psf_sigma_px,
@@ -149,6 +191,11 @@ class CameraConfig:
             require(isinstance(v, (tuple, list)) and len(v) == 2
                     and all(isinstance(a, (int, float)) and not isinstance(a, bool) and np.isfinite(a) and abs(a) <= lim for a in v),
                     w, name, v, f"two numbers, each within +-{lim:g} {unit}")
+
+    @property
+    def auto_exposure(self) -> bool:
+        """Whether the run chooses the exposure (``exposure_s: auto``)."""
+        return isinstance(self.exposure_s, str)
 
     # --- derived geometry -------------------------------------------------------------------
     @property
@@ -299,6 +346,22 @@ def film_filter(cam: CameraConfig) -> dict:
     if cam.psf_sigma_px <= 0:
         return {"type": "box"}
     return {"type": "gaussian", "stddev": float(np.sqrt(cam.psf_sigma_px**2 + 1.0 / 12.0))}
+
+
+def peak_neighbour_ratio(cam: CameraConfig) -> float | None:
+    """The most a pixel's radiance can exceed its brightest neighbour's through the lens, times 2.
+
+    A point source at a pixel centre, drawn by the film's Gaussian (:func:`film_filter`, stddev
+    ``s``), gives its neighbours ``exp(-1 / (2 s^2))`` of its centre value (0.42 at the default
+    ``psf_sigma_px`` 0.7: a ratio of 2.4; real dots, wider, less); twice that ratio leaves room
+    for the render's noise. A brighter isolated pixel is a Monte Carlo firefly, which metering
+    ignores (:func:`pipescan.camera.sensor.firefly_guard`). None for a box film: there a dot may
+    fill one pixel alone.
+    """
+    f = film_filter(cam)
+    if f["type"] != "gaussian":
+        return None
+    return float(2.0 * np.exp(1.0 / (2.0 * f["stddev"] ** 2)))
 
 
 def sensor_dict(cam: CameraConfig, geom: RenderGeometry, to_world: np.ndarray, spp: int, mode: str = "rgb") -> dict:

@@ -34,6 +34,12 @@ The fixed pattern (PRNU and DSNU maps) is drawn from ``fpn_seed`` (the camera's 
 sensor shape only, never from the per-frame ``rng``, so it is identical in every frame of one
 camera. Optional Bayer mosaic (RGGB, BGGR, GRBG, GBRG) with OpenCV demosaicing.
 
+Auto exposure (``camera.exposure_s: auto``, :mod:`pipescan.render`) meters with the same chain:
+:func:`mean_electrons` is what :func:`simulate` draws from, :func:`electron_rate` is it at 1 s
+(e-/s per sensor pixel), :func:`saturation_electrons` the lesser of the full well and the ADC's
+largest DN, and :func:`auto_exposure` picks ``t = target * saturation / peak`` (clamped), the peak
+being the maximum over the pixels after :func:`firefly_guard` (its docstring says why the maximum).
+
 Units are SI unless a field name says otherwise; ``_e`` means electrons, ``_dn`` digital numbers.
 See ``docs/sensor.md``.
 """
@@ -334,6 +340,93 @@ def _sensor_photons(radiance, config, f_number, wavelength_m):
     return photons, (qe if rgb_in else qe[0])
 
 
+def mean_electrons(radiance, config: SensorConfig, f_number: float, wavelength_m, fpn_seed: int | None = None):
+    """The means of one exposure, before any noise is drawn: what :func:`simulate` draws from.
+
+    Returns ``(photons, signal_e, dark_e, fpn)``: mean photons per sensor pixel (EMVA mu_p),
+    mean photo-electrons ``QE * PRNU * mu_p`` per sensor pixel (Bayer: each site's own channel and
+    QE), the mean dark charge per pixel (a scalar, e-) and the fixed pattern
+    (:func:`fixed_pattern`). Radiance and wavelengths as for :func:`simulate`.
+    """
+    radiance = np.asarray(radiance, dtype=np.float64)
+    photons, qe = _sensor_photons(radiance, config, f_number, wavelength_m)
+    fpn = fixed_pattern(config, photons.shape, fpn_seed)
+    signal_e = qe * fpn["prnu"] * photons
+    dark_e = dark_current_at(config) * config.exposure_s
+    return photons, signal_e, dark_e, fpn
+
+
+def electron_rate(radiance, config: SensorConfig, f_number: float, wavelength_m,
+                  fpn_seed: int | None = None) -> np.ndarray:
+    """Mean charge per second of each sensor pixel (e-/s): photo-electrons plus dark current.
+
+    :func:`mean_electrons` at a 1 s exposure, so it is the same chain as :func:`simulate` (camera
+    equation, QE per Bayer site, PRNU); the charge of an exposure ``t`` is ``t`` times this.
+    """
+    one = dataclasses.replace(config, exposure_s=1.0)
+    _, signal_e, dark_e, _ = mean_electrons(radiance, one, f_number, wavelength_m, fpn_seed)
+    return signal_e + dark_e
+
+
+def saturation_electrons(config: SensorConfig) -> float:
+    """The least charge (e-) at which a pixel saturates: the full well, or the charge that reads the
+    ADC's largest DN above the black level, ``(2**bits - 1 - black_level_dn) / K``, whichever is less
+    (IMX477: min(8180, 3839 / 0.47 = 8168) = 8168 e-, the ADC clips first)."""
+    adc_e = (config.max_dn - config.black_level_dn) / config.total_gain_dn_per_e
+    return float(min(config.full_well_e, adc_e))
+
+
+def firefly_guard(radiance, max_ratio: float | None) -> np.ndarray:
+    """Radiance with isolated Monte Carlo outliers capped, for metering (:func:`auto_exposure`).
+
+    Each pixel (per channel) is capped at ``max_ratio`` times the brightest of its 8 neighbours. The
+    lens cannot draw a feature narrower than its PSF, so a pixel brighter than that ratio allows
+    is a single rare light path of the render, not light the camera would see. ``None`` (or a
+    box film, ``psf_sigma_px: 0``, where a dot may legitimately fill one pixel): no cap.
+    """
+    a = np.asarray(radiance, dtype=np.float64)
+    if max_ratio is None or not np.isfinite(max_ratio):
+        return a
+    import cv2
+
+    k = np.ones((3, 3), np.uint8)
+    k[1, 1] = 0
+    chans = a[..., None] if a.ndim == 2 else a
+    nb = np.stack([cv2.dilate(np.ascontiguousarray(chans[..., c]), k, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+                   for c in range(chans.shape[-1])], axis=-1)
+    out = np.minimum(chans, max_ratio * nb)
+    return out[..., 0] if a.ndim == 2 else out
+
+
+def auto_exposure(radiance, config: SensorConfig, f_number: float, wavelength_m, target: float = 0.5,
+                  min_s: float = 1e-5, max_s: float = 0.033, max_ratio: float | None = None,
+                  fpn_seed: int | None = None) -> dict:
+    """The exposure at which the brightest metered pixel reaches ``target`` of saturation.
+
+    ``t = target * saturation_electrons(config) / peak``, clamped to ``[min_s, max_s]``, with
+    ``peak`` the largest mean charge rate (e-/s, :func:`electron_rate`: QE per Bayer site, PRNU,
+    dark current) over the sensor's pixels after :func:`firefly_guard` (``max_ratio``). The
+    statistic is the maximum, not a percentile: the aim is that *no* pixel clips, and the pixels
+    that would are the few at the centres of the laser dots (a 99.99th percentile of a 640 x 480
+    frame is its 31st brightest pixel, below the peaks of the brightest dots, and its meaning
+    changes with the resolution). Smoothing would lower the dots' peaks by a factor that depends
+    on their size. The guard is what keeps one Monte Carlo firefly from setting the exposure.
+    A black frame (peak 0) gives ``max_s``.
+
+    Returns ``exposure_s``, ``peak_e_per_s``, ``saturation_e``, ``target``, ``unclamped_s``
+    (inf for a black frame) and ``clamped`` (``"min"``, ``"max"`` or None).
+    """
+    require(np.isfinite(target) and 0 < target <= 1, "auto exposure", "target", target, "0 < target <= 1")
+    require(0 < min_s <= max_s, "auto exposure", "min_s", min_s, f"0 < min_s <= max_s ({max_s})")
+    rate = electron_rate(firefly_guard(radiance, max_ratio), config, f_number, wavelength_m, fpn_seed)
+    peak = float(np.max(rate)) if rate.size else 0.0
+    sat = saturation_electrons(config)
+    t = target * sat / peak if peak > 0 else float("inf")
+    clamped = "max" if t > max_s else "min" if t < min_s else None
+    return {"exposure_s": float(min(max(t, min_s), max_s)), "peak_e_per_s": peak, "saturation_e": sat,
+            "target": float(target), "unclamped_s": float(t), "clamped": clamped}
+
+
 def simulate(radiance, config: SensorConfig, f_number: float, wavelength_m, rng,
              fpn_seed: int | None = None) -> dict:
     """One exposure of the sensor.
@@ -367,12 +460,8 @@ def simulate(radiance, config: SensorConfig, f_number: float, wavelength_m, rng,
         The sensor shape is (H, W) for a (H, W) radiance or a Bayer mosaic (the raw frame),
         else (H, W, 3).
     """
-    radiance = np.asarray(radiance, dtype=np.float64)
-    photons, qe = _sensor_photons(radiance, config, f_number, wavelength_m)
+    photons, signal_e, dark_e, fpn = mean_electrons(radiance, config, f_number, wavelength_m, fpn_seed)
     shape = photons.shape
-    fpn = fixed_pattern(config, shape, fpn_seed)
-    signal_e = qe * fpn["prnu"] * photons
-    dark_e = dark_current_at(config) * config.exposure_s
     sigma_read = read_noise_at_gain(config)
     needs_rng = (config.shot_noise and (np.any(signal_e > 0) or dark_e > 0)) or sigma_read > 0
     require(rng is not None or not needs_rng, "sensor simulate", "rng", rng,
