@@ -123,10 +123,15 @@ def test_beam_residual_on_vl53l4cd_sees_the_tee(study):
     det.calibrate([f.tof for f in study["straight"]])
     assert labels(det, study["straight"], "tof") == [("straight", ())] * 3
     assert labels(det, study["tee"], "tof") == [("t_junction", ("right",))]
-    # The wide 18° cone reads a few mm short: measured 97.6-97.8 mm on the three straight frames
-    # (the narrow vrep-proximity beams read 99.88 mm on the same scene).
+    # The wide 18° cone reads a few mm short (97.6-97.8 mm on the three straight frames, the narrow
+    # vrep-proximity beams 99.88 mm on the same scene); the footprint model takes that out (100.26
+    # mm measured), and without it the short reading is back.
     for f in study["straight"]:
-        assert 96.5 < det.detect(f.tof).diameter_mm < 99.0
+        assert 99.5 < det.detect(f.tof).diameter_mm < 100.6
+    raw = make_detector("beam-residual", footprint_model=False)
+    raw.calibrate([f.tof for f in study["straight"]])
+    for f in study["straight"]:
+        assert 96.5 < raw.detect(f.tof).diameter_mm < 99.0
 
 
 def test_study_pattern_on_rendered_frames(study):

@@ -29,6 +29,19 @@ the robot's offset and tilt are reported (``Detection.axis_offset_mm`` / ``axis_
 ``calibrate(frames)`` on a straight-pipe run sets the nominal diameter and widens the thresholds to
 ``noise_k`` times the measured residual scatter (never below the preset floors).
 
+**Footprint model** (``footprint_model``, preset true): a wide beam reads the return-weighted mean
+range of its footprint, not its central ray's (:mod:`pipescan.detect.footprint`: a VL53L4CD on a
+centred 30/45 degree head reads about 1.6 mm short in a 100 mm bore), and that bias changes beam by
+beam with the robot's offset and tilt. Each frame's ranges first lose the bias of a centred robot
+(at the nominal bore, else the frame's median radius); once the pose is fitted, the bias at that
+pose replaces it and the analysis runs again, to a fixed point (at most ``FOOTPRINT_PASSES``).
+The model needs the sensor's beam, which a frame gives in ``meta['preset_config']`` (a deployed
+robot knows its sensor's datasheet); frames without it (the study's V-REP frames, synthetic
+tables) and one-ray beams are read as before. Noise-free, on a Lambertian pipe, it leaves 0.01 deg
+of the 0.17 deg tilt error that a 2 deg tilt and 5 mm offset gave without it; on rendered mill
+scale and rust over 25 frames a case, the mean tilt error fell from up to 0.45 deg to within
+0.1 deg (what is left is each frame's noise: ``tests/test_footprint.py``, ``docs/detectors.md``).
+
 **Range offset** (``range_offset_mm``, preset 0): every valid range is read as ``range - offset``.
 A real ToF unit's range is biased by its optics and firmware, and in a pipe by its beam: a wide
 cone on an oblique wall returns first from the footprint's near edge (a VL53L4CD, 18 degrees
@@ -81,15 +94,25 @@ from .sectors import (
 _CLASS_CODE = {"valid": VALID, "missing": MISSING, "short": SHORT, "ignore": IGNORE}
 
 
+# The footprint correction's fixed point: at most this many refits, stopping once the bias moves
+# less than the tolerance (10 um: a fiftieth of the noise of one reading; each pass leaves about a
+# quarter of the last one's error, so three leave 1.5 %).
+FOOTPRINT_PASSES = 3
+FOOTPRINT_TOL_M = 1e-5
+
+
 @dataclass(frozen=True)
 class BeamResidualConfig(SectorThresholds):
     status_classes: dict
     no_return_atol_m: float
     range_offset_mm: float | tuple = 0.0
+    footprint_model: bool = True
 
     def __post_init__(self):
         w = "detector 'beam-residual'"
         self.check_sector_fields(w)
+        if not isinstance(self.footprint_model, (bool, np.bool_)):
+            raise ConfigError(w, "footprint_model", self.footprint_model, "true or false")
         for k, v in self.status_classes.items():
             if v not in _CLASS_CODE:
                 raise ConfigError(w, f"status_classes.{k}", v, f"one of {sorted(_CLASS_CODE)}")
@@ -115,7 +138,9 @@ class BeamResidualDetector(Detector):
 
     def _frame(self, frame) -> dict:
         """The validated frame with the range offset taken out (and the no-return value moved with
-        it, so that the no-return test is unchanged)."""
+        it, so that the no-return test is unchanged), and with ``footprint_model`` the footprint
+        bias of a centred robot (:mod:`pipescan.detect.footprint`); the pose's own comes in
+        :meth:`_analyse`, once the pose is fitted."""
         f = validate_range_frame(frame)
         off = self.config.range_offset_mm
         if isinstance(off, tuple):  # one per unit (per active beam)
@@ -125,9 +150,46 @@ class BeamResidualDetector(Detector):
             off = np.asarray(off, float) * 1e-3
         else:
             off = off * 1e-3
+        fp = self._footprint(frame, f)
+        if fp is not None:
+            R = self._radius_guess(f)
+            if R is not None:
+                b = fp.centred_bias_m(R)
+                off = off + b
+                f = dict(f, footprint=fp, footprint_bias_m=b)
         if np.any(off):
             f = dict(f, range_m=f["range_m"] - off, no_return=f["no_return"] - off)
         return f
+
+    def _footprint(self, frame, f):
+        """The frame's footprint model, or None (switched off, or the frame does not say its beam)."""
+        if not self.config.footprint_model:
+            return None
+        from .footprint import model_for
+
+        m = model_for(f["ring"], (getattr(frame, "meta", None) or {}).get("preset_config"))
+        return None if m is None or m.trivial else m
+
+    def _radius_guess(self, f):
+        """The bore's radius for the centred footprint: the nominal one, else the median radial
+        distance of the valid beams (m); None without a valid beam."""
+        if self.config.nominal_diameter_mm is not None:
+            return self.config.nominal_diameter_mm / 2e3
+        r = f["range_m"]
+        ok = (f["status"] == "valid") & np.isfinite(r) & (r > 0) & ~(np.abs(r - f["no_return"]) <= self.config.no_return_atol_m)
+        if not ok.any():
+            return None
+        ring = f["ring"]
+        return float(np.median(ring.radius_m + r[ok] * np.broadcast_to(np.sin(ring.alpha), r.shape)[ok]))
+
+    @staticmethod
+    def _pose_corrected(f: dict, pose: dict) -> dict:
+        """``f`` with the footprint bias of the fitted pose in place of the centred one."""
+        fp = f.get("footprint")
+        if fp is None or not pose.get("ok"):
+            return f
+        db = fp.bias_m(pose["point_m"], pose["direction"], pose["radius_m"]) - f["footprint_bias_m"]
+        return dict(f, range_m=f["range_m"] - db, no_return=f["no_return"] - db, footprint_bias_m=f["footprint_bias_m"] + db)
 
     def codes(self, f: dict):
         """Per-beam input code (VALID, MISSING, SHORT, IGNORE) from status and the no-return value;
@@ -174,8 +236,26 @@ class BeamResidualDetector(Detector):
     def _analyse(self, f: dict, code, axis=None) -> dict:
         ring = f["ring"]
         pts = self.hit_points(f, code) if self.config.pose_fit else None
-        return analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm,
-                       basis=self._basis(f["phi"]), points=pts, axis=axis)
+        res = analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm,
+                      basis=self._basis(f["phi"]), points=pts, axis=axis)
+        if pts is None or f.get("footprint") is None:
+            return res
+        # the footprint's bias at the fitted pose (it differs from the centred one beam by beam),
+        # then the analysis again on the corrected ranges. The bias read as a pose moves the first
+        # fit (a quarter of the way, at a 2 deg tilt), so the correction is iterated to a fixed point.
+        for _ in range(FOOTPRINT_PASSES):
+            pose = res.get("pose")
+            if not (pose and pose.get("ok")):
+                break
+            f2 = self._pose_corrected(f, pose)
+            step = float(np.max(np.abs(f2["footprint_bias_m"] - f["footprint_bias_m"])))
+            f = f2
+            res = analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm,
+                          basis=self._basis(f["phi"]), points=self.hit_points(f, code), axis=axis)
+            if step < FOOTPRINT_TOL_M:
+                break
+        res["footprint_bias_mm"] = 1e3 * f["footprint_bias_m"]
+        return res
 
     def analyse(self, frame) -> dict:
         f = self._frame(frame)
@@ -300,6 +380,9 @@ class BeamResidualDetector(Detector):
                 code = self.codes(f)
                 valid = np.ones(n, bool) if code is None else code == VALID
                 pose = fit_pipe_pose(self.hit_points(f, code), valid, f["phi"], fit_cfg, tilt_observable=f["ring"].multi_cone)
+                if pose["ok"] and f.get("footprint") is not None:
+                    f = self._pose_corrected(f, pose)
+                    pose = fit_pipe_pose(self.hit_points(f, code), valid, f["phi"], fit_cfg, tilt_observable=f["ring"].multi_cone)
                 if pose["ok"]:
                     # a radial residual r along a beam tilted alpha is a range error r / sin(alpha)
                     # (every valid unit, inlier or not: a unit far off is what this corrects)
@@ -334,6 +417,9 @@ class BeamResidualDetector(Detector):
                 f = validate_range_frame(fr)
                 ring = f["ring"]
                 ok = (f["status"] == "valid") & (np.abs(f["range_m"] - f["no_return"]) > self._floor.no_return_atol_m)
+                fp = self._footprint(fr, f)
+                if fp is not None:  # the jig's ranges less the centred footprint's bias, as detect takes it out
+                    f = dict(f, range_m=f["range_m"] - fp.centred_bias_m(reference_diameter_mm / 2e3))
                 if ok.sum() < max(4, len(ok) // 2):
                     raise ConfigError("beam-residual calibrate", "frames", f"{int(ok.sum())} valid beams", "straight-pipe frames with valid returns")
                 if unit or ring.multi_cone:  # each beam's own expected range

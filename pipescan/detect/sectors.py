@@ -32,6 +32,11 @@ says nothing). ``neutral`` beams deviating the same way by more than ``tol`` nex
 around the ring (circular, at the full beam resolution) of ``far`` or ``near`` beams at least
 ``min_run_deg`` wide, and of at least ``min_run_beams`` beams, are the evidence (on a two-cone
 head each cone's 64 beams lie 5.6 deg apart, so 5 deg alone would let one stray dot be a feature).
+A run of one beam whose return is valid (a range, not a missing or short return) counts only where
+it deviates by ``lone_beam_factor`` times ``far_mm`` / ``near_mm``: one reading a few noise sigmas
+out is what a dense ring's 127 beams show now and then (rendered VL53L4CD frames on mill scale: one
+valid beam past 2 mm in 4 % of straight frames, none past 2.5 mm), while a crack one beam falls in
+returns nothing or a range far beyond the wall.
 
 Decision (first match wins)
     1. Too few valid beams -> ``unknown`` (a misaligned robot, an open end). Fewer than
@@ -72,6 +77,7 @@ class SectorThresholds:
     obstacle_mm: float
     min_run_deg: float
     min_run_beams: int
+    lone_beam_factor: float
     crack_max_width_deg: float
     crack_missing_frac: float
     min_valid_frac: float
@@ -109,6 +115,9 @@ class SectorThresholds:
 
         if not (isinstance(self.min_run_beams, int) and not isinstance(self.min_run_beams, bool) and self.min_run_beams >= 1):
             raise ConfigError(where, "min_run_beams", self.min_run_beams, "an integer >= 1 (beams)")
+        v = self.lone_beam_factor
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and 1.0 <= v < 100):
+            raise ConfigError(where, "lone_beam_factor", v, "a factor >= 1 on far_mm / near_mm (1: a lone beam is judged as any run)")
         for f in ("pose_fit", "pose_fit_tilt"):
             if not isinstance(getattr(self, f), bool):
                 raise ConfigError(where, f, getattr(self, f), "true or false")
@@ -479,6 +488,9 @@ def _analyse(phi, t, code, r0, alpha, cfg, nominal_diameter_mm=None, order=None,
             "min_range_m": float(t_sorted[idx][v].min()) if v.any() else None,
         }
         r["side"] = side_of_angle(r["angle_deg"])
+        if (r["n_beams"] == 1 and v.all() and not miss_sorted[idx].any()
+                and r["max_dev_mm"] < cfg.lone_beam_factor * (cfg.far_mm if r["kind"] == "far" else cfg.near_mm)):
+            continue  # a lone valid beam just past the threshold: noise (module docstring)
         runs.append(r)
     out["runs"] = runs
     frac_ok = n_ok / n

@@ -15,6 +15,7 @@ near_mm: 0.5             # residual < -near: something is nearer (dent or obstac
 obstacle_mm: 3.0         # a near run at least this deep is an obstacle, else a dent (diameter_change)
 min_run_deg: 5.0         # runs narrower than this are noise (>= 1 beam always)
 min_run_beams: 1         # ... and of fewer beams (1: an 8-beam ring still sees a crack that one beam falls in)
+lone_beam_factor: 1.5    # a run of one beam with a valid range counts only this far past far_mm / near_mm (noise; a missing return still counts)
 crack_max_width_deg: 30.0   # a far run no wider than this, mostly missing returns, is a crack
 crack_missing_frac: 0.5
 min_valid_frac: 0.25     # fewer valid beams than this fraction -> unknown
@@ -29,6 +30,7 @@ nominal_diameter_mm: null   # set by calibrate() or by hand; null disables diame
 noise_k: 4.0
 no_return_atol_m: 1.0e-9
 range_offset_mm: 0.0     # the sensor's range bias, mm: ranges are read as range - offset (calibrate(frames, reference_diameter_mm=D) measures it)
+footprint_model: true    # take out the wide beam's footprint bias at the fitted pose (pipescan/detect/footprint.py; frames that name their ToF preset)
 ovality_threshold: 0.02  # (Dmax - Dmin)/Dnom of a smooth whole-ring profile above this -> diameter_change
 smooth_rms_mm: 0.3       # ... if the 2-theta Fourier fit leaves at most this rms
 ovality_max_shift_mm: 1.0   # ... and the profile is not shifted (a shift is a bend or a decentred robot)

@@ -40,6 +40,7 @@ near_mm: 0.5
 obstacle_mm: 3.0
 min_run_deg: 5.0
 min_run_beams: 2         # ... and this many beams: one lost or stray dot (a glint on polished steel) is not a feature
+lone_beam_factor: 1.5    # the same for one dot (with min_run_beams 2 it applies only where one beam is a run)
 crack_max_width_deg: 30.0
 crack_missing_frac: 0.5
 min_valid_frac: 0.25
