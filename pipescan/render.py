@@ -29,8 +29,9 @@ writer at a time holds the folder's lock (see docs/render.md). Sections of the c
 
 Exposure: ``camera.exposure_s`` is a number of seconds or ``auto``. With ``auto`` the run meters its
 first frame (frame index 0, the first rendered) from its radiance before the sensor
-(:func:`auto_exposure_for`, :func:`pipescan.camera.sensor.auto_exposure`: the brightest pixel's mean
-charge reaches ``camera.auto_exposure_target`` of saturation, clamped to ``auto_exposure_min_s`` ..
+(:func:`auto_exposure_for`, :func:`pipescan.camera.sensor.auto_exposure`: the mean charge of the
+laser dot of rank ``camera.auto_exposure_clip_frac`` among the brightest, or with 0 of the brightest
+pixel, reaches ``camera.auto_exposure_target`` of saturation, clamped to ``auto_exposure_min_s`` ..
 ``auto_exposure_max_s``) and exposes every frame for that one number: a pure function of scene,
 config and seed. It is written to ``DIR/exposure.json`` (atomically, before frame 0's JSON) and to
 the manifest's ``exposure``; ``--resume`` reads it back (bit for bit) instead of metering again, or,
@@ -75,7 +76,7 @@ LIMITS = {
     "max_frames": 100_000,          # frames in one run
     "max_spp": 4096,                # camera samples per pixel
 }
-AUTO_EXPOSURE_FIELDS = ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s")
+AUTO_EXPOSURE_FIELDS = ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s", "auto_exposure_clip_frac")
 EXPOSURE_FILE = "exposure.json"  # the exposure a run with camera.exposure_s: auto chose
 BYTES_PER_PIXEL = 64  # a rough peak: radiance, film, PSF and sensor buffers in float32/float64
 log = logging.getLogger("pipescan.render")
@@ -706,9 +707,10 @@ def auto_exposure_for(setup: RunSetup, rad) -> dict:
 
     cam = setup.camera
     rad = np.asarray(rad, dtype=np.float32)
+    spots = len(setup.ring.directions()) if setup.laser is not None else None  # one local maximum per laser dot
     return auto_exposure(_radiance_in(setup, rad), setup.sensor, cam.f_number, _sensor_wavelengths(setup),
                          cam.auto_exposure_target, cam.auto_exposure_min_s, cam.auto_exposure_max_s,
-                         peak_neighbour_ratio(cam))
+                         peak_neighbour_ratio(cam), spots=spots, clip_frac=cam.auto_exposure_clip_frac)
 
 
 def read_radiance(path) -> np.ndarray:

@@ -55,9 +55,10 @@ def _dn(out, k):
 
 
 def test_auto_exposure_keeps_the_dots_below_saturation_at_the_target(tmp_path, variant):
+    """With ``auto_exposure_clip_frac: 0`` the brightest pixel is metered: no pixel clips."""
     from pipescan.camera.sensor import load_sensor_preset, saturation_electrons
 
-    cfg = _cfg(tmp_path, exposure_s="auto")
+    cfg = _cfg(tmp_path, exposure_s="auto", auto_exposure_clip_frac=0.0)
     _run(cfg, tmp_path / "auto")
     out = tmp_path / "auto"
     rec = json.loads((out / "exposure.json").read_text())
@@ -200,3 +201,61 @@ def test_auto_exposure_function_clamps_and_ignores_a_firefly():
     guarded = auto_exposure(fly, s, 2.0, lam, 0.5, 1e-9, 10.0, max_ratio=ratio)
     assert guarded["exposure_s"] == pytest.approx(0.5 * sat / (1001.0 * r1), rel=1e-9)
     assert auto_exposure(fly, s, 2.0, lam, 0.5, 1e-9, 10.0)["exposure_s"] < guarded["exposure_s"] / 50
+
+
+def _spots(values, size=(480, 640), sigma_px=1.2, background=1e-4, seed=3):
+    """A radiance image (mono, W m^-2 sr^-1) of Gaussian spots on a ring, peak radiance ``values``."""
+    h, w = size
+    yy, xx = np.mgrid[0:h, 0:w]
+    img = np.full(size, background, float)
+    n = len(values)
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(n)  # bright ones anywhere around the ring
+    for k, v in zip(order, values):
+        a = 2 * np.pi * k / n
+        cx, cy = round(w / 2 + 200 * np.cos(a)), round(h / 2 + 200 * np.sin(a))  # on pixel centres, 10 px apart
+        img += v * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / (2 * sigma_px**2))
+    return img
+
+
+def test_dot_metering_lets_a_few_glints_clip_and_exposes_the_rest():
+    """127 dots, 7 of them glints 40x brighter (as on polished steel): metering the brightest pixel
+    leaves the common dots at 1/80 of saturation; metering the dot of rank 25 % exposes them at the
+    target and lets only the glints clip. With alike dots both rules agree to within the spread."""
+    from pipescan.camera.sensor import auto_exposure, electron_rate, load_sensor_preset, saturation_electrons
+
+    s = load_sensor_preset("webcam_lowlight", bayer=None, qe=[0.45])  # mono: every site alike (PRNU aside)
+    N, wl = 127, 650e-9
+    values = np.r_[np.full(N - 7, 1.0), np.full(7, 40.0)]
+    rad = _spots(values)
+    brightest = auto_exposure(rad, s, 2.0, wl, 0.5, 1e-7, 10.0, None)
+    dots = auto_exposure(rad, s, 2.0, wl, 0.5, 1e-7, 10.0, None, spots=N, clip_frac=0.25)
+    assert brightest["metered"] == "max" and dots["metered"] == "dots" and dots["rank"] == 31 and dots["n_spots"] == N
+    assert dots["exposure_s"] / brightest["exposure_s"] == pytest.approx(40.0, rel=0.05)  # (PRNU)
+    rate = electron_rate(rad, s, 2.0, wl)
+    charge = (rate * dots["exposure_s"]).astype(np.float32)
+    sat = saturation_electrons(s)
+    import cv2
+
+    peaks = charge[(charge == cv2.dilate(charge, np.ones((5, 5), np.uint8))) & (charge > 0.01 * charge.max())]
+    assert len(peaks) == N
+    assert np.sum(peaks > sat) == 7  # the glints clip, nothing else
+    assert np.median(peaks) == pytest.approx(0.5 * sat, rel=0.05)
+    # alike dots (within 1.4x, a dull wall): the two rules within that spread
+    alike = _spots(np.linspace(1.0, 1.4, N))
+    a0 = auto_exposure(alike, s, 2.0, wl, 0.5, 1e-7, 10.0, None)["exposure_s"]
+    a1 = auto_exposure(alike, s, 2.0, wl, 0.5, 1e-7, 10.0, None, spots=N, clip_frac=0.25)["exposure_s"]
+    assert 1.0 < a1 / a0 < 1.4
+    # a frame whose dots merge into fewer maxima than dots: the rank comes from the maxima there are
+    few = _spots(np.ones(20))
+    r = auto_exposure(few, s, 2.0, wl, 0.5, 1e-7, 10.0, None, spots=N, clip_frac=0.25)
+    assert r["n_spots"] == 20 and r["rank"] == 5
+
+
+@pytest.mark.parametrize("bad", [-0.1, 1.0, "many", float("nan")])
+def test_clip_frac_is_refused_by_name(bad):
+    from pipescan.camera.optics import CameraConfig
+    from pipescan.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="auto_exposure_clip_frac"):
+        CameraConfig(width=64, height=48, exposure_s="auto", auto_exposure_clip_frac=bad)

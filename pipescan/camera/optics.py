@@ -33,8 +33,10 @@ Auto exposure
 ``exposure_s: auto`` makes the run meter its first frame (frame index 0 of the trajectory, the
 first one rendered) from that frame's radiance before the sensor: each sensor pixel's mean charge
 rate (e-/s, the sensor model's own chain at 1 s: camera equation, QE per Bayer site, PRNU, dark
-current), its maximum after isolated Monte Carlo fireflies are capped (:func:`peak_neighbour_ratio`),
-and ``t = auto_exposure_target * saturation / peak`` clamped to ``[auto_exposure_min_s,
+current), after isolated Monte Carlo fireflies are capped (:func:`peak_neighbour_ratio`); the
+metered peak is the laser dot of rank ``auto_exposure_clip_frac`` among the brightest local maxima
+(one per dot: a few glinting dots on polished steel may clip, the rest are exposed well), or with
+``auto_exposure_clip_frac: 0`` the brightest pixel; and ``t = auto_exposure_target * saturation / peak`` clamped to ``[auto_exposure_min_s,
 auto_exposure_max_s]`` (a black frame: the maximum). The run keeps that one exposure for every frame,
 stores it in ``exposure.json`` and the manifest, and reads it back on ``--resume``
 (:mod:`pipescan.render`). Every frame's metadata records the number, never ``"auto"``.
@@ -105,6 +107,10 @@ class CameraConfig:
     auto_exposure_min_s, auto_exposure_max_s : float
         The limits of the chosen exposure, seconds (default 1e-5 and 0.033, the study's frame
         time at 30 fps); 0 < min <= max <= 3600.
+    auto_exposure_clip_frac : float
+        The fraction of the laser dots that may exceed the target, 0 <= x < 1 (default 0.25: the
+        meter reads the dot of that rank among the brightest local maxima, so a few glinting dots
+        on polished steel do not darken the rest; 0: the brightest pixel, no pixel clips).
     near_clip_m, far_clip_m : float
         Clip distances, metres.
     mount : {"rigid", "path"}
@@ -145,6 +151,7 @@ class CameraConfig:
     auto_exposure_target: float = 0.5
     auto_exposure_min_s: float = 1e-5
     auto_exposure_max_s: float = 0.033
+    auto_exposure_clip_frac: float = 0.25
 
     def __post_init__(self):
         w = "camera"
@@ -171,10 +178,12 @@ class CameraConfig:
         e = self.exposure_s
         require(e == "auto" or (_finite_number(e) and 0 < e <= 3600), w, "exposure_s", e,
                 "an exposure time 0 < t <= 3600 s, or 'auto' (metered on the first frame)")
-        for name in ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s"):
+        for name in ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s", "auto_exposure_clip_frac"):
             require(_finite_number(getattr(self, name)), w, name, getattr(self, name), "a finite number")
         require(0 < self.auto_exposure_target <= 1, w, "auto_exposure_target", self.auto_exposure_target,
                 "a fraction of the saturation signal, 0 < x <= 1")
+        require(0 <= self.auto_exposure_clip_frac < 1, w, "auto_exposure_clip_frac", self.auto_exposure_clip_frac,
+                "a fraction of the laser dots allowed above the target, 0 <= x < 1")
         require(0 < self.auto_exposure_max_s <= 3600, w, "auto_exposure_max_s", self.auto_exposure_max_s,
                 "an exposure time 0 < t <= 3600 s")
         require(0 < self.auto_exposure_min_s <= self.auto_exposure_max_s, w, "auto_exposure_min_s",

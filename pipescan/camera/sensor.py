@@ -398,33 +398,67 @@ def firefly_guard(radiance, max_ratio: float | None) -> np.ndarray:
     return out[..., 0] if a.ndim == 2 else out
 
 
+# Local maxima below this fraction of the brightest are background, not laser dots (rendered 640 x
+# 480 frames: the dimmest dot of a polished wall at 1.6 % of the brightest, the background's
+# maxima of dull walls at 1.5 % of theirs; a dull wall's dots are within 1.5x of each other).
+SPOT_FLOOR = 0.01
+
+
 def auto_exposure(radiance, config: SensorConfig, f_number: float, wavelength_m, target: float = 0.5,
                   min_s: float = 1e-5, max_s: float = 0.033, max_ratio: float | None = None,
-                  fpn_seed: int | None = None) -> dict:
-    """The exposure at which the brightest metered pixel reaches ``target`` of saturation.
+                  fpn_seed: int | None = None, spots: int | None = None, clip_frac: float = 0.0) -> dict:
+    """The exposure at which the metered signal reaches ``target`` of saturation.
 
     ``t = target * saturation_electrons(config) / peak``, clamped to ``[min_s, max_s]``, with
-    ``peak`` the largest mean charge rate (e-/s, :func:`electron_rate`: QE per Bayer site, PRNU,
-    dark current) over the sensor's pixels after :func:`firefly_guard` (``max_ratio``). The
-    statistic is the maximum, not a percentile: the aim is that *no* pixel clips, and the pixels
-    that would are the few at the centres of the laser dots (a 99.99th percentile of a 640 x 480
-    frame is its 31st brightest pixel, below the peaks of the brightest dots, and its meaning
-    changes with the resolution). Smoothing would lower the dots' peaks by a factor that depends
-    on their size. The guard is what keeps one Monte Carlo firefly from setting the exposure.
-    A black frame (peak 0) gives ``max_s``.
+    ``peak`` taken from the mean charge rate (e-/s, :func:`electron_rate`: QE per Bayer site, PRNU,
+    dark current) over the sensor's pixels after :func:`firefly_guard` (``max_ratio``, which keeps
+    one Monte Carlo firefly from setting the exposure). A black frame (peak 0) gives ``max_s``.
+
+    Metering. With ``clip_frac`` 0 (or no ``spots``) ``peak`` is the brightest pixel, so that no
+    pixel clips. The pixels that would are the centres of the laser dots; a percentile would not do
+    (a 99.99th percentile of a 640 x 480 frame is its 31st brightest pixel, below the peaks of the
+    brightest dots, and its meaning changes with the resolution), nor would smoothing (it lowers the
+    peaks by a factor that depends on the dots' size). With ``spots`` (the number of laser dots) and
+    ``clip_frac`` > 0 the meter reads the dots instead: ``peak`` is the local maximum (5 x 5) of rank
+    ``floor(clip_frac * n)`` among the ``n`` brightest (``n`` at most ``spots``, counting only maxima
+    within :data:`SPOT_FLOOR` of the brightest), so at most that fraction of the dots exceeds the
+    target. On polished steel a few dots near the wall's mirror direction are 5-40x
+    brighter than the median dot (rendered, 640 x 480, two cones of 64 dots); exposing for the
+    brightest left the median dot at ~1 % of saturation, a few hundred electrons, and the ``ring``
+    detector's tilt error went from 0.07 to 0.23 deg. On dull walls the dots are within 1.5x of
+    each other, and either rule gives nearly the same exposure.
 
     Returns ``exposure_s``, ``peak_e_per_s``, ``saturation_e``, ``target``, ``unclamped_s``
-    (inf for a black frame) and ``clamped`` (``"min"``, ``"max"`` or None).
+    (inf for a black frame), ``clamped`` (``"min"``, ``"max"`` or None), ``metered`` (``"max"`` or
+    ``"dots"``) and, for ``"dots"``, ``rank`` (0-based) and ``n_spots`` (the local maxima ranked).
     """
     require(np.isfinite(target) and 0 < target <= 1, "auto exposure", "target", target, "0 < target <= 1")
     require(0 < min_s <= max_s, "auto exposure", "min_s", min_s, f"0 < min_s <= max_s ({max_s})")
+    require(np.isfinite(clip_frac) and 0 <= clip_frac < 1, "auto exposure", "clip_frac", clip_frac, "0 <= clip_frac < 1")
     rate = electron_rate(firefly_guard(radiance, max_ratio), config, f_number, wavelength_m, fpn_seed)
-    peak = float(np.max(rate)) if rate.size else 0.0
+    extra = {"metered": "max"}
+    if not rate.size:
+        peak = 0.0
+    elif spots and clip_frac > 0:
+        import cv2
+
+        r = np.asarray(rate, dtype=np.float32)
+        r = r.max(axis=-1) if r.ndim == 3 else r
+        local = r[(r == cv2.dilate(r, np.ones((5, 5), np.uint8))) & (r > 0)]
+        # the dots' maxima, not the background's: within SPOT_FLOOR of the brightest (where the
+        # dots merge, at a low resolution, fewer maxima than dots are left)
+        local = local[local >= SPOT_FLOOR * local.max()] if local.size else local
+        top = np.sort(local)[::-1][: int(spots)]
+        rank = int(np.floor(clip_frac * len(top)))
+        peak = float(top[rank]) if len(top) else 0.0
+        extra = {"metered": "dots", "rank": rank, "n_spots": int(len(top))}
+    else:
+        peak = float(np.max(rate))
     sat = saturation_electrons(config)
     t = target * sat / peak if peak > 0 else float("inf")
     clamped = "max" if t > max_s else "min" if t < min_s else None
     return {"exposure_s": float(min(max(t, min_s), max_s)), "peak_e_per_s": peak, "saturation_e": sat,
-            "target": float(target), "unclamped_s": float(t), "clamped": clamped}
+            "target": float(target), "unclamped_s": float(t), "clamped": clamped} | extra
 
 
 def simulate(radiance, config: SensorConfig, f_number: float, wavelength_m, rng,
