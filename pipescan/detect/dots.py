@@ -26,7 +26,8 @@ Physics behind the choice
   band, image radius grows monotonically with range (``sign``): the first hit is the candidate of
   least range. Around the ring the wall is continuous, so a dot's band radius varies smoothly
   from emitter to emitter (a step only where the wall opens, at a branch or crack): a running
-  median over neighbouring emitters (edge preserving) is the reference each dot is chosen against.
+  robust line over neighbouring emitters (the repeated median: edge preserving, and it follows the
+  slope an off-centre robot puts on the band radii) is the reference each dot is chosen against.
 
 Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of the median)
 -----------------------------------------------------------------------------------------------
@@ -38,8 +39,9 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
    On a head with several cone angles, first drop the candidates that are a neighbour's dot seen
    in this band (:func:`neighbour_tails`): the cones' dots lie on different image circles, and a
    neighbour of the other cone whose dot lies nearer along this ray would win the first hit.
-4. Reference: circular running median of the picked radii over ``window`` emitters in angle order
-   (on a multi-cone head over the emitters of the same cone: each cone's circle is smooth alone).
+4. Reference: circular running repeated-median line of the picked radii over ``window`` emitters
+   in angle order (:func:`_circular_line_median`; on a multi-cone head over the emitters of the same
+   cone: each cone's circle is smooth alone).
 5. Final pick: the strongest candidate within ``continuity_px`` of the reference; where there is
    none (the wall steps: an opening), the initial pick stands.
 """
@@ -47,6 +49,7 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 from __future__ import annotations
 
 import functools
+import warnings
 
 import cv2
 import numpy as np
@@ -221,6 +224,31 @@ def _circular_nanmedian(x: np.ndarray, order: np.ndarray, window: int, index: np
     return np.where(cnt > 0, 0.5 * (W[rows, lo] + W[rows, np.minimum(hi, W.shape[1] - 1)]), np.nan)
 
 
+def _circular_line_median(x: np.ndarray, window: int, index: np.ndarray) -> np.ndarray:
+    """Running repeated-median line (Siegel) of ``x`` (n,) over each row of ``index`` (n, 2h+1,
+    :func:`_window_index`), evaluated at the row's centre; NaN ignored.
+
+    Where the robot is off centre the dots' band radius runs with a slope around the ring (a 5 mm
+    offset: 8 px over 15 emitters of one cone at 640 x 480). A running median then sits between the
+    dots and whatever ghosts its window holds: three ghosts farther along their bands in a window of
+    15 put it 2-3 px off the dots on a rendered polished wall, past ``continuity_px``, and two dots
+    were taken at their ghosts. The repeated median's slope (the median over points of the median
+    of their slopes to the others) and intercept keep its 50 % breakdown and follow the slope; a
+    step (an opening) is kept as the median keeps it. Rows with fewer than 2 finite values give the
+    plain median (slope 0)."""
+    W = x[index].astype(np.float64)  # (n, m)
+    m = W.shape[1]
+    t = np.arange(m, dtype=np.float64) - m // 2
+    dt = t[None, :] - t[:, None]
+    np.fill_diagonal(dt, np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows and slices
+        S = (W[:, None, :] - W[:, :, None]) / dt[None]  # (n, m, m): slope from point k to point l
+        slope = np.nanmedian(np.nanmedian(S, axis=2), axis=1)
+        slope = np.where(np.isfinite(slope), slope, 0.0)
+        return np.nanmedian(W - slope[:, None] * t[None, :], axis=1)
+
+
 def _bins(geo):
     """The band's 1-px radial bins (cached on the geometry): one row per bin in band order
     (emitter, then radius), with one sentinel row (-inf) before each emitter's bins and after the
@@ -345,8 +373,8 @@ def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.n
     nearer along the ray than this emitter's own dot, so the first-hit rule would take it. A
     candidate is such a tail when an emitter next to it around the ring (``order``: by angle) of
     another cone (``cones``: each emitter's tilt) has a candidate within ``tol_px`` of the same
-    radius that stands ``TAIL_MARGIN`` times higher above the background (``A``: the excess): its own
-    dot, whose tail this is. This emitter's own dot is not masked by its tail in the neighbour's
+    radius that stands ``TAIL_MARGIN`` times higher above the background (``A``: the excess) and is
+    not itself such a tail (a second pass): its own dot, whose tail this is. This emitter's own dot is not masked by its tail in the neighbour's
     band, which is fainter than it; a dot near its band's edge can leave a tail as bright as itself
     in the next band (saturated dots are flat-topped), hence the margin, and the continuity pass
     that follows settles those.
@@ -354,12 +382,21 @@ def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.n
     n = len(order)
     pos = np.empty(n, np.intp)
     pos[order] = np.arange(n)
-    tail = np.zeros(R.shape, bool)
+    steps = []
     for step in (-1, 1):
         j = order[(pos + step) % n]
         close = np.abs(R[:, :, None] - R[j][:, None, :]) <= tol_px  # NaN compares False
         brighter = A[j][:, None, :] > TAIL_MARGIN * np.maximum(A[:, :, None], 0.0)
-        tail |= (close & brighter).any(2) & (cones[j] != cones)[:, None]
+        steps.append((j, close & brighter & (cones[j] != cones)[:, None, None]))
+    # Two passes: a tail masks nothing. A bright dot's tail in the next band can be brighter than
+    # the dot of the band beyond (a polished wall: dots 2-40x apart), and would mask it; so the
+    # masters of the second pass are the candidates the first left standing.
+    tail = np.zeros(R.shape, bool)
+    for _ in range(2):
+        new = np.zeros(R.shape, bool)
+        for j, cb in steps:
+            new |= (cb & ~tail[j][:, None, :]).any(2)
+        tail = new
     return tail
 
 
@@ -392,7 +429,7 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     if window not in wi:
         wi[window] = _window_index(geo.phi_order, window, geo.ring.tilts_deg if geo.ring.multi_cone else None)
     for it in range(iterations):
-        ref = _circular_nanmedian(pick_rho, geo.phi_order, window, wi[window])
+        ref = _circular_line_median(pick_rho, window, wi[window])
         near = valid & (np.abs(R - ref[:, None]) <= tol_px)
         an = np.where(near, A, -np.inf)
         best = np.argmax(an, axis=1)
