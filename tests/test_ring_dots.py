@@ -286,3 +286,42 @@ def test_ring_fits_the_dots_of_a_bayer_frame():
         assert m["found"].all()
         err[fit] = np.sqrt(np.mean(np.sum((m["uv"] - tr["uv"]) ** 2, 1)))
     assert err[True] < 0.05 and err[False] > 0.1, err
+
+
+def test_the_continuity_line_follows_an_off_centre_slope_past_ghosts():
+    """An off-centre robot puts a slope on the dots' band radii (8 px over 15 emitters of a cone at
+    640 x 480, 5 mm off); with 4 ghosts farther along their bands in one window, a running median
+    sits 2-3 px off the dots (past continuity_px, 2 px), the repeated-median line on them."""
+    from pipescan.detect.dots import _circular_line_median, _window_index
+
+    n = 64
+    order = np.arange(n)
+    x = 85.0 - 0.55 * (np.arange(n) - 20.0)  # a ramp through the window of emitter 20
+    truth = x.copy()
+    x[[19, 20, 23, 27]] = [112.5, 130.7, 202.7, 168.6]  # ghosts, as on the rendered polished frame
+    idx = _window_index(order, 15)
+    line = _circular_line_median(x, 15, idx)
+    med = _circular_nanmedian(x, order, 15, idx)
+    assert abs(med[20] - truth[20]) > 2.0  # the old reference: the dot is out of reach
+    assert abs(line[20] - truth[20]) < 0.5 and abs(line[19] - truth[19]) < 0.5
+    # NaN (a missing dot) is skipped, and a step (an opening's edge) is kept
+    x[21] = np.nan
+    assert abs(_circular_line_median(x, 15, idx)[20] - truth[20]) < 0.5
+    step = np.where(np.arange(n) < 32, 85.0, 120.0)
+    ls = _circular_line_median(step, 15, _window_index(order, 15))
+    assert abs(ls[28] - 85.0) < 1e-9 and abs(ls[35] - 120.0) < 1e-9
+
+
+def test_a_tail_masks_nothing():
+    """Two cones interleaved (a, b, a): a bright dot of emitter 0 leaves a tail in band 1 that is
+    brighter than emitter 2's own dot at the same radius. The tail must not mask that dot (it did:
+    the dot was lost, or taken at a ghost); the tail itself is still masked."""
+    from pipescan.detect.dots import neighbour_tails
+
+    R = np.array([[88.4, 77.5], [88.5, 76.5], [86.5, 75.5]])
+    A = np.array([[9100.0, 1076.0], [5289.0, 3130.0], [2667.0, 1348.0]])
+    cones = np.array([45.0, 30.0, 45.0])
+    t = neighbour_tails(R, A, np.arange(3), cones, 2.0)
+    assert t[1, 0]  # band 1's candidate at 88.5 is emitter 0's dot
+    assert not t[2, 0]  # emitter 2's dot stands
+    assert t[2, 1] and t[0, 1]  # and band 1's own dot at ~76 shows in its neighbours' bands as a tail
