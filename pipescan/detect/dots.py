@@ -26,8 +26,9 @@ Physics behind the choice
   band, image radius grows monotonically with range (``sign``): the first hit is the candidate of
   least range. Around the ring the wall is continuous, so a dot's band radius varies smoothly
   from emitter to emitter (a step only where the wall opens, at a branch or crack): a running
-  robust line over neighbouring emitters (the repeated median: edge preserving, and it follows the
-  slope an off-centre robot puts on the band radii) is the reference each dot is chosen against.
+  median over neighbouring emitters (edge preserving), or where that misses every candidate a
+  robust running line (it follows the slope an off-centre robot puts on the band radii), is the
+  reference each dot is chosen against.
 
 Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of the median)
 -----------------------------------------------------------------------------------------------
@@ -39,9 +40,10 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
    On a head with several cone angles, first drop the candidates that are a neighbour's dot seen
    in this band (:func:`neighbour_tails`): the cones' dots lie on different image circles, and a
    neighbour of the other cone whose dot lies nearer along this ray would win the first hit.
-4. Reference: circular running repeated-median line of the picked radii over ``window`` emitters
-   in angle order (:func:`_circular_line_median`; on a multi-cone head over the emitters of the same
-   cone: each cone's circle is smooth alone).
+4. Reference: circular running median of the picked radii over ``window`` emitters in angle order
+   (on a multi-cone head over the emitters of the same cone: each cone's circle is smooth alone);
+   where no candidate lies near it, the running repeated-median line (:func:`_circular_line_median`),
+   which follows the slope of an off-centre robot's band radii past ghosts.
 5. Final pick: the strongest candidate within ``continuity_px`` of the reference; where there is
    none (the wall steps: an opening), the initial pick stands.
 """
@@ -225,8 +227,8 @@ def _circular_nanmedian(x: np.ndarray, order: np.ndarray, window: int, index: np
 
 
 def _circular_line_median(x: np.ndarray, window: int, index: np.ndarray) -> np.ndarray:
-    """Running repeated-median line (Siegel) of ``x`` (n,) over each row of ``index`` (n, 2h+1,
-    :func:`_window_index`), evaluated at the row's centre; NaN ignored.
+    """Running repeated-median line (Siegel) of ``x`` (n,) over each row of ``index`` (rows of
+    :func:`_window_index`, (k, 2h+1)), evaluated at the row's centre; NaN ignored.
 
     Where the robot is off centre the dots' band radius runs with a slope around the ring (a 5 mm
     offset: 8 px over 15 emitters of one cone at 640 x 480). A running median then sits between the
@@ -429,8 +431,15 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     if window not in wi:
         wi[window] = _window_index(geo.phi_order, window, geo.ring.tilts_deg if geo.ring.multi_cone else None)
     for it in range(iterations):
-        ref = _circular_line_median(pick_rho, window, wi[window])
+        ref = _circular_nanmedian(pick_rho, geo.phi_order, window, wi[window])
         near = valid & (np.abs(R - ref[:, None]) <= tol_px)
+        lost = np.flatnonzero(~near.any(axis=1) & valid.any(axis=1))
+        if len(lost):
+            # no candidate near the median: where the band radii run with a slope (an off-centre
+            # robot) and ghosts fill the window, the median is off the dots; the robust line is
+            # not (and costs a few ms for every emitter, so it is taken only here)
+            ref[lost] = _circular_line_median(pick_rho, window, wi[window][lost])
+            near[lost] = valid[lost] & (np.abs(R[lost] - ref[lost, None]) <= tol_px)
         an = np.where(near, A, -np.inf)
         best = np.argmax(an, axis=1)
         ok = np.isfinite(an.ravel().take(base + best))
