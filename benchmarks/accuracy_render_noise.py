@@ -1,6 +1,6 @@
 """Monte Carlo noise of the default camera render against the sensor's temporal noise, per material.
 
-Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split]``.
+Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split] [--exposure-s auto]``.
 Scene: straight 100 mm pipe of each shipped material, 127 dots (r0 15 mm, tilt 30 deg, 1 mW, 1 mrad),
 camera 0.15 m behind the ring, 90 deg FoV, ptracer, IMX477 (red sites). Two renders with different
 seeds: render sigma^2 = var(A - B)/2 per pixel, in DN through the EMVA slope, against the EMVA
@@ -48,7 +48,9 @@ def main(argv=None):
     ap.add_argument("--max-depth", type=int, default=8)
     ap.add_argument("--materials", nargs="*", default=list(MATERIALS))
     ap.add_argument("--estimator", default="ptracer", choices=("ptracer", "split"))
+    ap.add_argument("--exposure-s", default=None, help="the sensor's exposure, s, or 'auto' (metered on the first render); default the camera's 33 ms")
     args = ap.parse_args(argv)
+    exposure = args.exposure_s if args.exposure_s in (None, "auto") else float(args.exposure_s)
     from pipescan.camera.render import render_noise
 
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load avg {os.getloadavg()}, "
@@ -60,10 +62,10 @@ def main(argv=None):
             r, sensor, T = renderer_for(mat, args.width, args.height, None, args.max_depth, Path(d), args.estimator)
             r.render(T, seed=0)  # compile
             for spp in args.spp or [r.spp]:
-                m = render_noise(r, sensor, T, seeds=(11, 12), spp=spp)
+                m = render_noise(r, sensor, T, seeds=(11, 12), spp=spp, exposure_s=exposure)
                 dd, bb = m["dots"], m["background"]
                 print(f"{mat:18s} {spp:4d} {dd['ratio']:7.3f} {dd['ratio_p999']:7.3f} {bb['ratio']:7.3f} {bb['ratio_p999']:7.3f} "
-                      f"{dd['mean_signal_dn']:7.1f} {bb['mean_signal_dn']:7.2f} {1 / m['seconds_per_frame']:6.2f}"
+                      f"{dd['mean_signal_dn']:7.1f} {bb['mean_signal_dn']:7.2f} {1 / m['seconds_per_frame']:6.2f}  exposure {1e3 * m['exposure_s']:.3g} ms"
                       f"  load {os.getloadavg()[0]:.1f}" + (f"  parts {r._split.stats}" if r._split else ""), flush=True)
 
 

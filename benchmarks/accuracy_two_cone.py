@@ -3,6 +3,7 @@
 Run by hand:
   .venv/bin/python benchmarks/accuracy_two_cone.py spread [--cones 30 45] [--wall mill_scale_steel] [--preset vl53l4cd]
   .venv/bin/python benchmarks/accuracy_two_cone.py elbow  [--cones 30 45] [--beams 127]
+  .venv/bin/python benchmarks/accuracy_two_cone.py matrix [--cones 20 60] [--wall rusted_steel] [--footprint-model off]
 
 ``spread``: a straight 100 mm pipe, ToF only, 20 frames 5 cm apart per pose (offset 0 / 2 / 5 mm
 split between left and up, tilt 0 / 1 / 2 degrees split between yaw and pitch, as
@@ -11,6 +12,12 @@ centred frames as in a jig of known bore (``reference_diameter_mm=100``); for ea
 how many frames read straight, the tilt's bias (the mean error) and its spread (the standard
 deviation over the frames) per axis, the same for the offset, the reported ``tilt_sigma_deg`` and
 the mean diameter error. ``--preset ideal`` gives the geometry's own error (exact ranges).
+
+``matrix``: the robustness matrix of issue 14 (offset 0 / 2 / 5 mm x tilt 0 / 1 / 2 degrees) for
+``beam-residual`` alone, ToF only, 25 frames 5 cm apart per case: calibrated per unit on the first
+10 centred frames as in a jig, the other 15 and every moved case scored. Per case: frames read
+straight, the tilt error's mean and standard deviation per axis, the worst frame's tilt and offset
+error and diameter error (the figures of docs/detectors.md, "Session of 2026-12-18").
 
 ``elbow``: the 45 degree left elbow scene (``elbow_left_45``), ToF only, 40 frames 2 cm apart,
 ``beam-residual`` calibrated on the first 8 straight frames three ways (one offset with the jig,
@@ -65,6 +72,35 @@ def spread(args) -> None:
               f"tilt bias ({np.nanmean(T[:, 0]):.2f}, {np.nanmean(T[:, 1]):.2f}) sd ({np.nanstd(T[:, 0]):.2f}, {np.nanstd(T[:, 1]):.2f}) deg; "
               f"offset bias ({O[:, 0].mean():.2f}, {O[:, 1].mean():.2f}) sd ({O[:, 0].std():.2f}, {O[:, 1].std():.2f}) mm; "
               f"reported sigma {np.nanmedian(S):.2f} deg; dD {np.mean(D):.2f} mm", flush=True)
+
+
+def matrix(args) -> None:
+    from pipescan.detect import make_detector
+
+    root = Path(args.out)
+    kw = dict(camera=False, cone_tilts=tuple(args.cones), spacing_m=0.05, tof_preset=args.preset)
+    base = ar.render_case(root, args.wall, 0.0, 0.0, 25, **kw)
+    det = make_detector("beam-residual", footprint_model=args.footprint_model == "on")
+    det.calibrate([f.tof for f in base[:10]], reference_diameter_mm=100)
+    print(f"cones {args.cones}, {args.wall}, {args.preset}, footprint model {args.footprint_model}")
+    print("| offset mm | tilt deg | straight | tilt error mean (yaw, pitch) deg | sd | worst |d tilt| | worst |d offset| mm | worst |dD| mm |")
+    print("|---|---|---|---|---|---|---|---|")
+    for off in (0, 2, 5):
+        for tilt in (0, 1, 2):
+            frames = base[10:] if off == 0 and tilt == 0 else ar.render_case(root, args.wall, off, tilt, 25, **kw)
+            o, t = off / math.sqrt(2), tilt / math.sqrt(2)
+            dT, dO, dD, n_st = [], [], [], 0
+            for f in frames:
+                d = det.detect(f.tof)
+                n_st += d.label == "straight"
+                tl = d.axis_tilt_deg or (0.0, 0.0)
+                of = d.axis_offset_mm or (math.nan, math.nan)
+                dT.append((tl[0] - t, tl[1] - t))
+                dO.append((of[0] - o, of[1] - o))
+                dD.append(abs(d.diameter_mm - 100.0) if d.diameter_mm is not None else math.inf)
+            dT, dO = np.array(dT), np.array(dO)
+            print(f"| {off} | {tilt} | {n_st}/{len(frames)} | ({dT[:, 0].mean():.2f}, {dT[:, 1].mean():.2f}) | "
+                  f"({dT[:, 0].std():.2f}, {dT[:, 1].std():.2f}) | {np.hypot(*dT.T).max():.2f} | {np.nanmax(np.hypot(*dO.T)):.2f} | {max(dD):.2f} |", flush=True)
 
 
 def elbow(args) -> None:
@@ -158,7 +194,7 @@ def dots(args) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["spread", "elbow", "dots"])
+    ap.add_argument("what", choices=["spread", "elbow", "dots", "matrix"])
     ap.add_argument("--cones", type=float, nargs="+", default=[30.0, 45.0])
     ap.add_argument("--wall", default="mill_scale_steel")
     ap.add_argument("--preset", default="vl53l4cd")
@@ -166,9 +202,10 @@ def main(argv=None) -> None:
     ap.add_argument("--power-mw", type=float, default=1.0, help="dots: laser power per dot, mW")
     ap.add_argument("--sensor", default="imx477", help="dots: the camera sensor preset")
     ap.add_argument("--max-depth", type=int, default=6, help="dots: path depth (2: direct light only)")
+    ap.add_argument("--footprint-model", choices=["on", "off"], default="on", help="matrix: beam-residual's footprint_model")
     ap.add_argument("--out", default="out/accuracy_two_cone")
     args = ap.parse_args(argv)
-    {"spread": spread, "elbow": elbow, "dots": dots}[args.what](args)
+    {"spread": spread, "elbow": elbow, "dots": dots, "matrix": matrix}[args.what](args)
 
 
 if __name__ == "__main__":

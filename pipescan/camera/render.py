@@ -417,7 +417,7 @@ def dn_per_radiance(sensor, f_number: float, wavelength_m: float) -> float:
 
 
 def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), spp: int | None = None,
-                 dot_radius_px: float = 3.0, guard_px: float = 4.0) -> dict:
+                 dot_radius_px: float = 3.0, guard_px: float = 4.0, exposure_s=None) -> dict:
     """Monte Carlo noise of ``renderer`` against ``sensor`` temporal noise, in the dots and the background.
 
     Two renders of one scene with independent sampler seeds ``A``, ``B`` (R channel, through the
@@ -431,7 +431,13 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     sigma (RMS over pixels, so isolated fireflies count with their full weight), ``ratio_p999`` =
     the 99.9th percentile of the per-pixel ratio.
 
-    Returns ``{"dots": {...}, "background": {...}, "spp", "seconds_per_frame"}``.
+    ``exposure_s``: the sensor's exposure for the comparison (default: ``sensor.exposure_s``), or
+    ``"auto"``: metered on render ``A`` as ``camera.exposure_s: auto`` meters a run's first frame
+    (:func:`pipescan.camera.sensor.auto_exposure`, the camera's target, limits and dot metering).
+    The ratio depends on it: render noise in DN grows as the exposure, the sensor's shot noise as
+    its square root, and its read noise not at all.
+
+    Returns ``{"dots": {...}, "background": {...}, "spp", "seconds_per_frame", "exposure_s"}``.
     """
     spp = renderer.spp if spp is None else int(spp)
     old = renderer.spp
@@ -445,6 +451,22 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     A, B = (np.asarray(i, np.float64) for i in imgs)  # the film's filter has applied the PSF
     lam = renderer.laser.wavelength_nm * 1e-9
     f = renderer.camera.f_number
+    if isinstance(exposure_s, str) and exposure_s == "auto":
+        import dataclasses
+
+        from . import sensor as S
+        from .optics import peak_neighbour_ratio
+
+        cam = renderer.camera
+        red = dataclasses.replace(sensor, bayer=None, qe=(sensor.qe[0],))  # the red sites' chain, as compared here
+        t = S.auto_exposure(A, red, f, lam, cam.auto_exposure_target, cam.auto_exposure_min_s, cam.auto_exposure_max_s,
+                            peak_neighbour_ratio(cam), spots=len(renderer.ring.directions()),
+                            clip_frac=cam.auto_exposure_clip_frac)["exposure_s"]
+        sensor = dataclasses.replace(sensor, exposure_s=t)
+    elif exposure_s is not None:
+        import dataclasses
+
+        sensor = dataclasses.replace(sensor, exposure_s=float(exposure_s))
     g = dn_per_radiance(sensor, f, lam)
     # the sensor clips at its full well: a pixel saturated in the mean shows neither noise
     sat_dn = sensor.total_gain_dn_per_e * sensor.full_well_e
@@ -460,7 +482,7 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     for u, v in uv:  # 127 dots: a few ms
         if np.isfinite(u):
             np.minimum(dmin, np.hypot(xs - u, ys - v), out=dmin)
-    out = {"spp": spp, "seconds_per_frame": dt, "seeds": tuple(int(s) for s in seeds[:2])}
+    out = {"spp": spp, "seconds_per_frame": dt, "seeds": tuple(int(s) for s in seeds[:2]), "exposure_s": float(sensor.exposure_s)}
     for name, m0 in (("dots", dmin <= dot_radius_px), ("background", dmin > guard_px)):
         m = m0 & unsat
         rr = np.sqrt(var_r[m])
