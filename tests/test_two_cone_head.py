@@ -25,6 +25,7 @@ from pipescan.detect.synthetic import (
     range_frame,
     wall_points,
 )
+from pipescan.frames import RangeFrame
 from pipescan.ringhead import RingHead
 
 R = 0.05
@@ -391,3 +392,35 @@ def test_min_run_beams_is_a_positive_integer(bad):
     for name in ("ring", "beam-residual"):
         with pytest.raises(ConfigError, match="min_run_beams"):
             make_detector(name, min_run_beams=bad)
+
+
+def test_a_lone_noisy_beam_is_not_a_feature():
+    """127 beams of a two-cone head: now and then one valid reading lands just past far_mm (3 of 25
+    rendered mill-scale frames read diameter_change or t_junction). A one-beam run of a valid range
+    needs ``lone_beam_factor`` (1.5) times the threshold; twice the threshold, or a missing return
+    in one beam of an 8-beam ring, is still a feature."""
+    jig = [range_frame(PipeScene(R), HEAD, sigma_m=2e-4, seed=s) for s in range(4)]
+    det = make_detector("beam-residual")
+    det.calibrate(jig, reference_diameter_mm=100)
+    far = det.config.far_mm
+    fr = range_frame(PipeScene(R), HEAD, sigma_m=2e-4, seed=11)
+    k = 40
+    sa = math.sin(math.radians(HEAD.tilts_deg[k]))
+    for dev_mm, factor, want in ((1.2 * far, 1.5, "straight"), (1.2 * far, 1.0, "not straight"), (2.0 * far, 1.5, "not straight")):
+        f = RangeFrame(table=dict(fr.table), meta=fr.meta)
+        f.table["range_m"] = fr.table["range_m"].copy()
+        f.table["range_m"][k] += dev_mm * 1e-3 / sa
+        d = make_detector("beam-residual", lone_beam_factor=factor)
+        d.calibrate(jig, reference_diameter_mm=100)
+        label = d.detect(f).label
+        assert (label == "straight") == (want == "straight"), (dev_mm, factor, label)
+    ring8 = RingHead(count=8, radius_m=0.015, tilt_deg=30.0)
+    det8 = make_detector("beam-residual")
+    det8.calibrate([range_frame(PipeScene(R), ring8, seed=s) for s in range(2)])
+    f8 = range_frame(PipeScene(R), ring8, seed=3)
+    f8.table["status"] = f8.table["status"].copy()
+    f8.table["status"][2] = "signal_fail"
+    runs = det8.analyse(f8)["runs"]  # (one beam of 8 is 45 deg wide: it reads as an opening)
+    assert [(r["n_beams"], r["missing_frac"]) for r in runs] == [(1, 1.0)] and det8.detect(f8).label != "straight"
+    with pytest.raises(ConfigError, match="lone_beam_factor"):
+        make_detector("beam-residual", lone_beam_factor=0.5)

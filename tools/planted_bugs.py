@@ -344,6 +344,46 @@ CATALOGUE: list[Bug] = [
         "        uv[fi, 0] = ux + 0.05\n",
         (f"{T_RP}::test_clean_isolated_dots_are_centred_on_their_truth",),
     ),
+    Bug(
+        "footprint-lambert-cosine-dropped",
+        "ToF footprint model: the wall's Lambertian cosine left out of the return weights",
+        "pipescan/detect/footprint.py",
+        "        W = self.w * cos_o * np.where(cos_rx >= self.cos_fov, cos_rx, 0.0) / L2**2\n",
+        "        W = self.w * np.where(cos_rx >= self.cos_fov, cos_rx, 0.0) / L2**2\n",
+        ("tests/test_footprint.py::test_model_equals_the_simulators_noise_free_reading",),
+    ),
+    Bug(
+        "footprint-centred-only",
+        "beam-residual: the footprint bias of a centred robot only (the fitted pose's never applied)",
+        "pipescan/detect/beam_residual.py",
+        "        db = fp.bias_m(pose[\"point_m\"], pose[\"direction\"], pose[\"radius_m\"]) - f[\"footprint_bias_m\"]\n",
+        "        db = 0.0 * f[\"footprint_bias_m\"]\n",
+        ("tests/test_footprint.py::test_the_detector_fits_the_tilt_through_the_footprint",),
+    ),
+    Bug(
+        "dots-tail-masks-dot",
+        "ring: a neighbour's tail may mask a dot (one pass of neighbour_tails)",
+        "pipescan/detect/dots.py",
+        "    for _ in range(2):\n        new = np.zeros(R.shape, bool)\n",
+        "    for _ in range(1):\n        new = np.zeros(R.shape, bool)\n",
+        ("tests/test_ring_dots.py::test_a_tail_masks_nothing",),
+    ),
+    Bug(
+        "auto-exposure-meters-brightest",
+        "auto exposure: the meter reads the brightest pixel whatever auto_exposure_clip_frac says",
+        "pipescan/camera/sensor.py",
+        "    elif spots and clip_frac > 0:\n",
+        "    elif spots and clip_frac > 1:\n",
+        ("tests/test_auto_exposure.py::test_dot_metering_lets_a_few_glints_clip_and_exposes_the_rest",),
+    ),
+    Bug(
+        "lone-beam-noise-is-a-feature",
+        "sectors: a lone valid beam just past far_mm / near_mm is a feature again",
+        "pipescan/detect/sectors.py",
+        "                and r[\"max_dev_mm\"] < cfg.lone_beam_factor * (cfg.far_mm if r[\"kind\"] == \"far\" else cfg.near_mm)):\n",
+        "                and r[\"max_dev_mm\"] < 0 * cfg.lone_beam_factor * (cfg.far_mm if r[\"kind\"] == \"far\" else cfg.near_mm)):\n",
+        ("tests/test_two_cone_head.py::test_a_lone_noisy_beam_is_not_a_feature",),
+    ),
 ]
 
 NOT_APPLICABLE: list[NotApplicable] = [
