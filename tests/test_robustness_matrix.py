@@ -103,3 +103,22 @@ def test_matrix_rendered_corner(tmp_path):
         app = apparent(d.axis_offset_mm, tl) - apparent((o, o), (t, t))
         assert np.hypot(*app) <= 0.5, (d.axis_offset_mm, d.axis_tilt_deg)
     assert acc.score(beam, case, "tof", 5.0, 2.0)["straight"] == 1.0
+
+
+def test_matrix_rendered_polished_two_cones_auto_exposure(tmp_path):
+    """The case polished steel lost a frame in (5 mm off, 1 deg), two cones, 640 x 480, the camera
+    metered on the dots: the continuity reference followed the off-centre slope of the band radii
+    badly and two dots were taken at their ghosts (`crack`). Read straight, pose within the goal."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("acc", Path(__file__).parent.parent / "benchmarks" / "accuracy_robustness.py")
+    acc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(acc)
+    kw = dict(frames=1, width=640, height=480, cone_tilts=(30.0, 45.0), exposure_s="auto")
+    base = acc.render_case(tmp_path, "polished_steel", 0.0, 0.0, **kw)
+    case = acc.render_case(tmp_path, "polished_steel", 5.0, 1.0, **kw)
+    ring = make_detector("ring")
+    ring.calibrate([f.camera for f in base])
+    s = acc.score(ring, case, "camera", 5.0, 1.0)
+    assert s["straight"] == 1.0 and s["dD"] <= 0.5 and s["dO"] <= 0.5 and s["dT"] <= 0.2, s

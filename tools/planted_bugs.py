@@ -369,6 +369,14 @@ CATALOGUE: list[Bug] = [
         ("tests/test_ring_dots.py::test_a_tail_masks_nothing",),
     ),
     Bug(
+        "dots-continuity-median-only",
+        "ring: the continuity reference is the running median only (no robust line where it misses every candidate)",
+        "pipescan/detect/dots.py",
+        "        if len(lost):\n",
+        "        if False and len(lost):\n",
+        ("tests/test_robustness_matrix.py::test_matrix_rendered_polished_two_cones_auto_exposure",),
+    ),
+    Bug(
         "auto-exposure-meters-brightest",
         "auto exposure: the meter reads the brightest pixel whatever auto_exposure_clip_frac says",
         "pipescan/camera/sensor.py",
