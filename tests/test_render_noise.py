@@ -108,3 +108,22 @@ def test_split_estimator_cuts_the_render_noise(mill_noise, split_noise):
     assert m["background"]["ratio"] < mill_noise[1]["background"]["ratio"] / 6, (m["background"], mill_noise[1]["background"])
     assert p["dots"]["ratio"] < 1.0 and p["background"]["ratio"] < 10, p
     assert p["background"]["ratio_p999"] < 25, p["background"]
+
+
+def test_render_noise_at_the_metered_exposure(mill):
+    """The ratio depends on the exposure: the render's noise in DN grows as the exposure, the
+    sensor's shot noise as its square root (its read noise not at all). ``exposure_s="auto"``
+    meters render A as a run meters its first frame; a number is taken as given."""
+    r, cam, T = mill
+    fixed = render_noise(r, cam, T, seeds=(1, 2))
+    auto = render_noise(r, cam, T, seeds=(1, 2), exposure_s="auto")
+    assert fixed["exposure_s"] == cam.exposure_s == 0.033
+    assert 1e-5 <= auto["exposure_s"] < 0.033
+    half = render_noise(r, cam, T, seeds=(1, 2), exposure_s=cam.exposure_s / 2)
+    assert half["exposure_s"] == cam.exposure_s / 2
+    # the same two renders: a shorter exposure is nearer the sensor, everywhere
+    for region in ("dots", "background"):
+        assert auto[region]["ratio"] < fixed[region]["ratio"]
+        assert half[region]["ratio"] < fixed[region]["ratio"]
+        # render sigma in DN scales exactly with the exposure (the same radiance, a linear slope)
+        assert half[region]["render_sigma_dn"] == pytest.approx(fixed[region]["render_sigma_dn"] / 2, rel=0.02)
