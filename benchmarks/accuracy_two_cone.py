@@ -4,6 +4,7 @@ Run by hand:
   .venv/bin/python benchmarks/accuracy_two_cone.py spread [--cones 30 45] [--wall mill_scale_steel] [--preset vl53l4cd]
   .venv/bin/python benchmarks/accuracy_two_cone.py elbow  [--cones 30 45] [--beams 127]
   .venv/bin/python benchmarks/accuracy_two_cone.py matrix [--cones 20 60] [--wall rusted_steel] [--footprint-model off]
+  .venv/bin/python benchmarks/accuracy_two_cone.py matrix --wall mill_scale_steel --plot docs/footprint_tilt.png
 
 ``spread``: a straight 100 mm pipe, ToF only, 20 frames 5 cm apart per pose (offset 0 / 2 / 5 mm
 split between left and up, tilt 0 / 1 / 2 degrees split between yaw and pitch, as
@@ -75,6 +76,8 @@ def spread(args) -> None:
 
 
 def matrix(args) -> None:
+    if args.plot:
+        return matrix_plot(args)
     from pipescan.detect import make_detector
 
     root = Path(args.out)
@@ -101,6 +104,56 @@ def matrix(args) -> None:
             dT, dO = np.array(dT), np.array(dO)
             print(f"| {off} | {tilt} | {n_st}/{len(frames)} | ({dT[:, 0].mean():.2f}, {dT[:, 1].mean():.2f}) | "
                   f"({dT[:, 0].std():.2f}, {dT[:, 1].std():.2f}) | {np.hypot(*dT.T).max():.2f} | {np.nanmax(np.hypot(*dO.T)):.2f} | {max(dD):.2f} |", flush=True)
+
+
+def _tilt_errors(cones, wall, preset, root, footprint: bool) -> np.ndarray:
+    """(frames, 2) tilt errors (yaw, pitch), deg, over the matrix's 9 cases (as ``matrix`` scores)."""
+    from pipescan.detect import make_detector
+
+    kw = dict(camera=False, cone_tilts=tuple(cones), spacing_m=0.05, tof_preset=preset)
+    base = ar.render_case(root, wall, 0.0, 0.0, 25, **kw)
+    det = make_detector("beam-residual", footprint_model=footprint)
+    det.calibrate([f.tof for f in base[:10]], reference_diameter_mm=100)
+    out = []
+    for off in (0, 2, 5):
+        for tilt in (0, 1, 2):
+            frames = base[10:] if off == 0 and tilt == 0 else ar.render_case(root, wall, off, tilt, 25, **kw)
+            t = tilt / math.sqrt(2)
+            for f in frames:
+                tl = det.detect(f.tof).axis_tilt_deg or (0.0, 0.0)
+                out.append((tl[0] - t, tl[1] - t))
+    return np.array(out)
+
+
+def matrix_plot(args) -> None:
+    """The tilt errors of every frame of the matrix, footprint model off and on, for two heads
+    (30/45 and 20/60 degrees) on ``--wall``: one panel per head."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    root = Path(args.out)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4.4), sharex=True, sharey=True)
+    for ax, cones in zip(axes, ((30.0, 45.0), (20.0, 60.0))):
+        for on, colour in ((False, "tab:red"), (True, "tab:blue")):
+            e = _tilt_errors(cones, args.wall, args.preset, root, on)
+            worst = np.hypot(*e.T).max()
+            ax.scatter(e[:, 0], e[:, 1], s=7, alpha=0.6, color=colour,
+                       label=f"footprint model {'on' if on else 'off'}: mean ({e[:, 0].mean():+.2f}, {e[:, 1].mean():+.2f}), worst {worst:.2f} deg")
+        ax.add_patch(plt.Circle((0, 0), 0.2, fill=False, ls="--", color="k", lw=0.8))
+        ax.axhline(0, color="0.8", lw=0.5)
+        ax.axvline(0, color="0.8", lw=0.5)
+        ax.set_title(f"cones {cones[0]:g} / {cones[1]:g} deg")
+        ax.set_xlabel("yaw error (deg)")
+        ax.set_aspect("equal")
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0].set_ylabel("pitch error (deg)")
+    fig.suptitle(f"beam-residual, {args.preset} on {args.wall}: tilt error of each frame, offset 0/2/5 mm x tilt 0/1/2 deg "
+                 "(dashed: the 0.2 deg goal)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(args.plot, dpi=110, bbox_inches="tight")
+    print(f"wrote {args.plot}")
 
 
 def elbow(args) -> None:
@@ -203,6 +256,7 @@ def main(argv=None) -> None:
     ap.add_argument("--sensor", default="imx477", help="dots: the camera sensor preset")
     ap.add_argument("--max-depth", type=int, default=6, help="dots: path depth (2: direct light only)")
     ap.add_argument("--footprint-model", choices=["on", "off"], default="on", help="matrix: beam-residual's footprint_model")
+    ap.add_argument("--plot", default=None, help="matrix: draw every frame's tilt error, the model off and on, 30/45 and 20/60 deg heads, into this PNG")
     ap.add_argument("--out", default="out/accuracy_two_cone")
     args = ap.parse_args(argv)
     {"spread": spread, "elbow": elbow, "dots": dots, "matrix": matrix}[args.what](args)
