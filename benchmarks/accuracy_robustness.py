@@ -84,7 +84,7 @@ def score(det, frames, kind: str, offset_mm: float, tilt_deg: float, average_m: 
     scored = []
     for f in frames:
         d = hold.detect(getattr(f, kind), f.s_m) if hold else det.detect(getattr(f, kind))
-        if hold and d.label == "straight" and d.details["pose_averaged"]["over_m"] < average_m - 1e-9:
+        if hold and d.label == "straight" and (d.details or {}).get("pose_averaged", {"over_m": average_m})["over_m"] < average_m - 1e-9:
             continue
         scored.append(d)
     for d in scored:
