@@ -325,3 +325,25 @@ def test_a_tail_masks_nothing():
     assert t[1, 0]  # band 1's candidate at 88.5 is emitter 0's dot
     assert not t[2, 0]  # emitter 2's dot stands
     assert t[2, 1] and t[0, 1]  # and band 1's own dot at ~76 shows in its neighbours' bands as a tail
+
+
+def test_only_a_neighbours_own_dot_masks():
+    """At 33 ms on polished steel the dots are saturated: band 20 (30 deg cone) holds its own dot at
+    78.5 and, as bright as a dot, the tail of emitter 21's at 90.5, 2 px from emitter 19's dot at
+    88.5. Any candidate of band 20 masking would take 19's dot away (it was then taken at a ghost
+    65 px along its band: t_junction); band 20's own dot, its first hit, is the only master."""
+    from pipescan.detect.dots import _first_hits, neighbour_tails
+
+    R = np.array([[88.5, 153.5, 78.6], [78.5, 90.5, 63.4], [90.5, 77.4, 200.3]])
+    A = np.array([[15685.0, 12166.0, 4269.0], [14122.0, 26749.0, 1010.0], [22481.0, 5298.0, 3324.0]])
+    cones = np.array([45.0, 30.0, 45.0])
+    order = np.arange(3)
+    assert neighbour_tails(R, A, order, cones, 2.0)[0, 0]  # any candidate masking: 19's dot is lost
+    v1 = ~neighbour_tails(R, A, order, cones, 2.0)
+    first, has = _first_hits(R, A, v1, 0.5, np.ones(3))
+    assert has.all() and first[1] == 0  # band 20's first hit: its own dot at 78.5
+    masters = np.zeros(R.shape, bool)
+    masters[np.arange(3), first] = True
+    t = neighbour_tails(R, A, order, cones, 2.0, masters=masters)
+    assert not t[0, 0]  # 19's dot stands
+    assert t[0, 2] and t[2, 1]  # band 20's dot still masks its tails in 19's and 21's bands

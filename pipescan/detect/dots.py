@@ -367,7 +367,8 @@ def candidates(v: np.ndarray | None, geo, thr: float, n_keep: int, sep_px: float
 TAIL_MARGIN = 1.3
 
 
-def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.ndarray, tol_px: float) -> np.ndarray:
+def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.ndarray, tol_px: float,
+                    masters: np.ndarray | None = None) -> np.ndarray:
     """(n, k) bool: candidates that are a neighbouring emitter's dot seen in this emitter's band.
 
     On a multi-cone head the neighbours around the ring belong to the other cone, so their dots lie
@@ -380,6 +381,10 @@ def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.n
     band, which is fainter than it; a dot near its band's edge can leave a tail as bright as itself
     in the next band (saturated dots are flat-topped), hence the margin, and the continuity pass
     that follows settles those.
+
+    ``masters`` (n, k) bool: only these candidates may mask (:func:`choose` passes each band's
+    initial pick, its own dot); else two passes, in which what the first pass found a tail masks
+    nothing in the second.
     """
     n = len(order)
     pos = np.empty(n, np.intp)
@@ -393,6 +398,11 @@ def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.n
     # Two passes: a tail masks nothing. A bright dot's tail in the next band can be brighter than
     # the dot of the band beyond (a polished wall: dots 2-40x apart), and would mask it; so the
     # masters of the second pass are the candidates the first left standing.
+    if masters is not None:
+        tail = np.zeros(R.shape, bool)
+        for j, cb in steps:
+            tail |= (cb & masters[j][:, None, :]).any(2)
+        return tail
     tail = np.zeros(R.shape, bool)
     for _ in range(2):
         new = np.zeros(R.shape, bool)
@@ -400,6 +410,16 @@ def neighbour_tails(R: np.ndarray, A: np.ndarray, order: np.ndarray, cones: np.n
             new |= (cb & ~tail[j][:, None, :]).any(2)
         tail = new
     return tail
+
+
+def _first_hits(R: np.ndarray, ex: np.ndarray, valid: np.ndarray, strong_rel: float, sign: np.ndarray):
+    """Per emitter the index of the strong valid candidate of least range (module doc, step 3) and
+    whether there is one."""
+    top = np.maximum.reduce(np.where(valid, ex, -np.inf).T, axis=0)  # (over the leading axis: whole rows at a time)
+    strong = valid & (ex >= strong_rel * top[:, None])
+    kk = np.where(strong, sign[:, None] * R, np.inf)  # the key grows with range along the laser ray
+    first = np.argmin(kk, axis=1)
+    return first, np.isfinite(kk[np.arange(len(R)), first])
 
 
 def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, window: int, tol_px: float,
@@ -412,18 +432,22 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     valid = np.isfinite(R)
     if not valid.any():
         return np.full(n, np.nan), np.full(n, -np.inf)
-    if geo.ring.multi_cone:
-        valid &= ~neighbour_tails(R, A - bg, geo.phi_order, geo.ring.tilts_deg, tol_px)
     ex = A - bg
-    top = np.maximum.reduce(np.where(valid, ex, -np.inf).T, axis=0)  # (over the leading axis: whole rows at a time)
-    strong = valid & (ex >= strong_rel * top[:, None])
-    key = range_sign(geo)[:, None] * R  # grows with range along the laser ray
-    kk = np.where(strong, key, np.inf)
-    first = np.argmin(kk, axis=1)
+    sign = range_sign(geo)
+    if geo.ring.multi_cone:
+        cones = geo.ring.tilts_deg
+        v1 = valid & ~neighbour_tails(R, ex, geo.phi_order, cones, tol_px)
+        # a tail is masked by its neighbour's own dot only: each band's first hit without tails.
+        # (Another candidate of that band may be a third dot's tail, as bright as a dot where both
+        # are saturated: it masked the dot beyond, which was then taken at a ghost.)
+        f1, h1 = _first_hits(R, ex, v1, strong_rel, sign)
+        masters = np.zeros(R.shape, bool)
+        masters[np.flatnonzero(h1), f1[h1]] = True
+        valid &= ~neighbour_tails(R, ex, geo.phi_order, cones, tol_px, masters=masters)
+    first, has = _first_hits(R, ex, valid, strong_rel, sign)
     # (X[rows, j] as a gather from the flat table: row r's j-th entry is r * width + j)
     base = np.arange(n) * R.shape[1]
     Rf, Af = R.ravel(), A.ravel()
-    has = np.isfinite(kk.ravel().take(base + first))
     pick0 = np.where(has, first, 0)
     pick = pick0
     pick_rho = np.where(has, Rf.take(base + pick), np.nan)
