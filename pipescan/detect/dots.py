@@ -39,7 +39,9 @@ Algorithm (vectorized over emitters; the only loop is ``iterations`` passes of t
 3. Initial pick: the strong candidate (>= ``strong_rel`` x that emitter's strongest) of least range.
    On a head with several cone angles, first drop the candidates that are a neighbour's dot seen
    in this band (:func:`neighbour_tails`): the cones' dots lie on different image circles, and a
-   neighbour of the other cone whose dot lies nearer along this ray would win the first hit.
+   neighbour of the other cone whose dot lies nearer along this ray would win the first hit. The
+   neighbour's dot is its own first hit (found without tails first): no other candidate of its
+   band masks, since where dots saturate a third dot's tail there is as bright as a dot.
 4. Reference: circular running median of the picked radii over ``window`` emitters in angle order
    (on a multi-cone head over the emitters of the same cone: each cone's circle is smooth alone);
    where no candidate lies near it, the running repeated-median line (:func:`_circular_line_median`),
