@@ -122,3 +122,22 @@ def test_matrix_rendered_polished_two_cones_auto_exposure(tmp_path):
     ring.calibrate([f.camera for f in base])
     s = acc.score(ring, case, "camera", 5.0, 1.0)
     assert s["straight"] == 1.0 and s["dD"] <= 0.5 and s["dO"] <= 0.5 and s["dT"] <= 0.2, s
+
+
+def test_matrix_rendered_polished_two_cones_saturated_dots(tmp_path):
+    """The frame polished steel lost at the fixed 33 ms (centred, 2 deg, second frame), two cones,
+    640 x 480: the dots saturate, a third dot's tail in a band was as bright as a dot and masked
+    the dot beyond, which was taken at a ghost 65 px along its band (`t_junction`)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("acc", Path(__file__).parent.parent / "benchmarks" / "accuracy_robustness.py")
+    acc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(acc)
+    kw = dict(width=640, height=480, cone_tilts=(30.0, 45.0))
+    base = acc.render_case(tmp_path, "polished_steel", 0.0, 0.0, frames=1, **kw)
+    case = acc.render_case(tmp_path, "polished_steel", 0.0, 2.0, frames=2, **kw)
+    ring = make_detector("ring")
+    ring.calibrate([f.camera for f in base])
+    s = acc.score(ring, case[1:], "camera", 0.0, 2.0)
+    assert s["straight"] == 1.0 and s["dD"] <= 0.5 and s["dO"] <= 0.5 and s["dT"] <= 0.2, s

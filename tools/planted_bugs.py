@@ -377,6 +377,14 @@ CATALOGUE: list[Bug] = [
         ("tests/test_robustness_matrix.py::test_matrix_rendered_polished_two_cones_auto_exposure",),
     ),
     Bug(
+        "dots-any-candidate-masks",
+        "ring: any candidate of a neighbour's band may mask (not only its own dot)",
+        "pipescan/detect/dots.py",
+        "        valid &= ~neighbour_tails(R, ex, geo.phi_order, cones, tol_px, masters=masters)\n",
+        "        valid &= ~neighbour_tails(R, ex, geo.phi_order, cones, tol_px)\n",
+        ("tests/test_robustness_matrix.py::test_matrix_rendered_polished_two_cones_saturated_dots",),
+    ),
+    Bug(
         "auto-exposure-meters-brightest",
         "auto exposure: the meter reads the brightest pixel whatever auto_exposure_clip_frac says",
         "pipescan/camera/sensor.py",
