@@ -94,10 +94,12 @@ from .sectors import (
 _CLASS_CODE = {"valid": VALID, "missing": MISSING, "short": SHORT, "ignore": IGNORE}
 
 
-# The footprint correction's fixed point: at most this many refits, stopping once the bias moves
-# less than the tolerance (10 um: a fiftieth of the noise of one reading; each pass leaves about a
-# quarter of the last one's error, so three leave 1.5 %).
-FOOTPRINT_PASSES = 3
+# The footprint correction's fixed point: at most this many pose refits, stopping once the bias
+# moves less than the tolerance (10 um: a fiftieth of the noise of one reading). Each pass leaves a
+# quarter (noise-free 30/45 deg head) to nearly half (rendered 20/60 deg head) of the last one's
+# error: on rust with 20/60 cones at 2 deg of tilt, the worst averaged tilt error was 0.20 deg after
+# two passes, 0.16 after three and 0.15 after four.
+FOOTPRINT_PASSES = 4
 FOOTPRINT_TOL_M = 1e-5
 
 
@@ -240,20 +242,28 @@ class BeamResidualDetector(Detector):
                       basis=self._basis(f["phi"]), points=pts, axis=axis)
         if pts is None or f.get("footprint") is None:
             return res
-        # the footprint's bias at the fitted pose (it differs from the centred one beam by beam),
-        # then the analysis again on the corrected ranges. The bias read as a pose moves the first
-        # fit (a quarter of the way, at a 2 deg tilt), so the correction is iterated to a fixed point.
-        for _ in range(FOOTPRINT_PASSES):
-            pose = res.get("pose")
-            if not (pose and pose.get("ok")):
-                break
-            f2 = self._pose_corrected(f, pose)
-            step = float(np.max(np.abs(f2["footprint_bias_m"] - f["footprint_bias_m"])))
-            f = f2
+        # the footprint's bias at the fitted pose (it differs from the centred one beam by beam).
+        # The bias read as a pose moves the first fit (a quarter of the way, at a 2 deg tilt), so
+        # pose and correction are iterated to a fixed point, refitting only the pose (as analyse
+        # fits it), and the analysis runs once more on the corrected ranges.
+        pose = res.get("pose")
+        if pose and pose.get("ok"):
+            valid = np.ones(len(f["range_m"]), bool) if code is None else code == VALID
+            multi = bool(ring.multi_cone)
+            for _ in range(FOOTPRINT_PASSES):
+                f2 = self._pose_corrected(f, pose)
+                step = float(np.max(np.abs(f2["footprint_bias_m"] - f["footprint_bias_m"])))
+                f = f2
+                if step < FOOTPRINT_TOL_M:
+                    break
+                P = self.hit_points(f, code)
+                nxt = fit_pipe_pose(P, valid & np.isfinite(P).all(1) if multi else valid, f["phi"], self.config, axis=axis,
+                                    tilt_observable=multi and axis is None)
+                if not nxt["ok"]:
+                    break
+                pose = nxt
             res = analyse(f["phi"], f["range_m"], code, ring.radius_m, ring.alpha, self.config, self.config.nominal_diameter_mm,
                           basis=self._basis(f["phi"]), points=self.hit_points(f, code), axis=axis)
-            if step < FOOTPRINT_TOL_M:
-                break
         res["footprint_bias_mm"] = 1e3 * f["footprint_bias_m"]
         return res
 
