@@ -702,15 +702,11 @@ def auto_exposure_for(setup: RunSetup, rad) -> dict:
     (:func:`pipescan.camera.sensor.auto_exposure`, with the camera's target and limits and the
     firefly guard of its film, :func:`pipescan.camera.optics.peak_neighbour_ratio`). The radiance is
     taken as float32, as ``cam_NNNNN.exr`` stores it, so metering the EXR again gives the same number."""
-    from .camera.optics import peak_neighbour_ratio
-    from .camera.sensor import auto_exposure
+    from .camera.optics import meter_exposure
 
-    cam = setup.camera
     rad = np.asarray(rad, dtype=np.float32)
     spots = len(setup.ring.directions()) if setup.laser is not None else None  # one local maximum per laser dot
-    return auto_exposure(_radiance_in(setup, rad), setup.sensor, cam.f_number, _sensor_wavelengths(setup),
-                         cam.auto_exposure_target, cam.auto_exposure_min_s, cam.auto_exposure_max_s,
-                         peak_neighbour_ratio(cam), spots=spots, clip_frac=cam.auto_exposure_clip_frac)
+    return meter_exposure(setup.camera, _radiance_in(setup, rad), setup.sensor, _sensor_wavelengths(setup), spots)
 
 
 def read_radiance(path) -> np.ndarray:
@@ -736,7 +732,7 @@ def read_exposure(out: Path, chash: str) -> dict | None:
     except (OSError, ValueError):
         return None
     t = rec.get("exposure_s") if isinstance(rec, dict) else None
-    if rec is None or not isinstance(rec, dict) or rec.get("config_sha256") != chash or isinstance(t, bool) \
+    if not isinstance(rec, dict) or rec.get("config_sha256") != chash or isinstance(t, bool) \
             or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
         return None
     return rec

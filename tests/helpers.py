@@ -35,3 +35,13 @@ def no_registry_churn():
         yield
     finally:
         gc.enable()
+
+
+def straight_spec(folder, material: str, bore_mm: float = 100, length_mm: float = 2000):
+    """Write a network spec of one straight pipe of ``material`` into ``folder``; return its path."""
+    from pathlib import Path
+
+    spec = Path(folder) / f"straight_{material}.yaml"
+    spec.write_text(f"name: straight_{material}\nbore_mm: {bore_mm:g}\nwall_mm: 4\nmaterial: {material}\n"
+                    f"segments:\n  - {{kind: straight, length_mm: {length_mm:g}}}\n")
+    return spec

@@ -15,19 +15,12 @@ import pytest
 import yaml
 
 from cli_helpers import render_main
+from helpers import straight_spec
 
-SPEC = """name: straight_{wall}
-bore_mm: 100
-wall_mm: 4
-material: {wall}
-segments:
-  - {{kind: straight, length_mm: 2000}}
-"""
 
 
 def _cfg(tmp_path, wall="mill_scale_steel", frames=1, **camera):
-    spec = tmp_path / f"straight_{wall}.yaml"
-    spec.write_text(SPEC.format(wall=wall))
+    spec = straight_spec(tmp_path, wall)
     return {"network": str(spec), "chord_tol_mm": 0.5, "seed": 5,
             "trajectory": {"start_m": 0.5, "spacing_m": 0.2, "max_frames": frames},
             "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": 30.0},

@@ -13,6 +13,7 @@ import pytest
 from pipescan.camera.render import dn_per_radiance, render_noise, sensor_temporal_sigma_dn
 from pipescan.camera.sensor import load_sensor_preset, simulate
 from pipescan.rng import child_rng
+from helpers import straight_spec
 
 
 def test_sensor_sigma_is_the_emva_temporal_noise():
@@ -36,9 +37,7 @@ def _renderer(material, tmp_path, spp=None, estimator=None):
     from pipescan.render import build_sensors, prepare
     from pipescan.trajectory import frames
 
-    spec = tmp_path / f"straight_{material}.yaml"
-    spec.write_text(f"name: straight_{material}\nbore_mm: 100\nwall_mm: 4\nmaterial: {material}\n"
-                    "segments:\n  - {kind: straight, length_mm: 2000}\n")
+    spec = straight_spec(tmp_path, material)
     cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 5, "trajectory": {"start_m": 0.5, "max_frames": 1},
            "ring_head": {"count": 32}, "camera": {"width": 160, "height": 120, "fov_x_deg": 90},
            "render": ({} if spp is None else {"spp": spp}) | ({} if estimator is None else {"estimator": estimator}),

@@ -19,6 +19,7 @@ from pipescan.detect.dots import _circular_nanmedian, candidates, range_sign, re
 from pipescan.detect.synthetic import PipeScene, SyntheticCamera, render_spots
 from pipescan.frames import CameraFrame
 from pipescan.ringhead import RingHead
+from helpers import straight_spec
 
 
 @pytest.fixture(scope="module")
@@ -141,9 +142,7 @@ def rendered(tmp_path_factory):
     root = tmp_path_factory.mktemp("walls")
     out = {}
     for mat in MATERIALS:
-        spec = root / f"straight_{mat}.yaml"
-        spec.write_text(f"name: straight_{mat}\nbore_mm: 100\nwall_mm: 4\nmaterial: {mat}\n"
-                        "segments:\n  - {kind: straight, length_mm: 2000}\n")
+        spec = straight_spec(root, mat)
         cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 7,
                "trajectory": {"start_m": 0.5, "max_frames": 1}, "ring_head": {"count": 64},
                "camera": {"width": 320, "height": 240, "fov_x_deg": 90}, "render": {"spp": 1, "max_depth": 6},

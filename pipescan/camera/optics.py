@@ -373,6 +373,16 @@ def peak_neighbour_ratio(cam: CameraConfig) -> float | None:
     return float(2.0 * np.exp(1.0 / (2.0 * f["stddev"] ** 2)))
 
 
+def meter_exposure(cam: CameraConfig, radiance, sensor, wavelength_m, spots: int | None) -> dict:
+    """``camera.exposure_s: auto``'s choice for one frame's radiance (as the sensor takes it):
+    :func:`pipescan.camera.sensor.auto_exposure` with the camera's target, limits and dot metering
+    (``spots`` laser dots; None: the brightest pixel) and its film's firefly guard."""
+    from .sensor import auto_exposure
+
+    return auto_exposure(radiance, sensor, cam.f_number, wavelength_m, cam.auto_exposure_target, cam.auto_exposure_min_s,
+                         cam.auto_exposure_max_s, peak_neighbour_ratio(cam), spots=spots, clip_frac=cam.auto_exposure_clip_frac)
+
+
 def sensor_dict(cam: CameraConfig, geom: RenderGeometry, to_world: np.ndarray, spp: int, mode: str = "rgb") -> dict:
     """Mitsuba sensor dict (perspective or thinlens) with a float32 film filtered by :func:`film_filter`."""
     import mitsuba as mi

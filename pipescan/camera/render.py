@@ -454,14 +454,10 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
     if isinstance(exposure_s, str) and exposure_s == "auto":
         import dataclasses
 
-        from . import sensor as S
-        from .optics import peak_neighbour_ratio
+        from .optics import meter_exposure
 
-        cam = renderer.camera
         red = dataclasses.replace(sensor, bayer=None, qe=(sensor.qe[0],))  # the red sites' chain, as compared here
-        t = S.auto_exposure(A, red, f, lam, cam.auto_exposure_target, cam.auto_exposure_min_s, cam.auto_exposure_max_s,
-                            peak_neighbour_ratio(cam), spots=len(renderer.ring.directions()),
-                            clip_frac=cam.auto_exposure_clip_frac)["exposure_s"]
+        t = meter_exposure(renderer.camera, A, red, lam, len(renderer.ring.directions()))["exposure_s"]
         sensor = dataclasses.replace(sensor, exposure_s=t)
     elif exposure_s is not None:
         import dataclasses

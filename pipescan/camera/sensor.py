@@ -38,7 +38,8 @@ Auto exposure (``camera.exposure_s: auto``, :mod:`pipescan.render`) meters with 
 :func:`mean_electrons` is what :func:`simulate` draws from, :func:`electron_rate` is it at 1 s
 (e-/s per sensor pixel), :func:`saturation_electrons` the lesser of the full well and the ADC's
 largest DN, and :func:`auto_exposure` picks ``t = target * saturation / peak`` (clamped), the peak
-being the maximum over the pixels after :func:`firefly_guard` (its docstring says why the maximum).
+being a laser dot of a given rank among the brightest, or the brightest pixel, after
+:func:`firefly_guard` (its docstring says why).
 
 Units are SI unless a field name says otherwise; ``_e`` means electrons, ``_dn`` digital numbers.
 See ``docs/sensor.md``.
