@@ -34,7 +34,8 @@ range of its footprint, not its central ray's (:mod:`pipescan.detect.footprint`:
 centred 30/45 degree head reads about 1.6 mm short in a 100 mm bore), and that bias changes beam by
 beam with the robot's offset and tilt. Each frame's ranges first lose the bias of a centred robot
 (at the nominal bore, else the frame's median radius); once the pose is fitted, the bias at that
-pose replaces it and the analysis runs again, to a fixed point (at most ``FOOTPRINT_PASSES``).
+pose replaces it, pose and bias are iterated to a fixed point (at most ``FOOTPRINT_PASSES`` pose
+refits), and the analysis runs once more on the corrected ranges.
 The model needs the sensor's beam, which a frame gives in ``meta['preset_config']`` (a deployed
 robot knows its sensor's datasheet); frames without it (the study's V-REP frames, synthetic
 tables) and one-ray beams are read as before. Noise-free, on a Lambertian pipe, it leaves 0.01 deg
