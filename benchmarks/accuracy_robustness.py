@@ -43,7 +43,7 @@ segments:
 
 def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
                 spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2,
-                tof_preset: str = "vl53l4cd", exposure_s: float | str | None = None):
+                tof_preset: str = "vl53l4cd", exposure_s: float | str | None = None, dots: int = 127):
     """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`).
     ``camera=False``: the ToF ring only (the camera's detector is then not scored)."""
     from pipescan.dataset import load_run
@@ -56,7 +56,7 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
     t = tilt_deg / math.sqrt(2)
     cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": seed,
            "trajectory": {"start_m": 0.5, "spacing_m": spacing_m, "max_frames": frames, "offset_m": [o, o], "tilt_deg": [t, t]},
-           "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": list(cone_tilts) if len(cone_tilts) > 1 else float(cone_tilts[0])},
+           "ring_head": {"count": dots, "radius_m": 0.015, "tilt_deg": list(cone_tilts) if len(cone_tilts) > 1 else float(cone_tilts[0])},
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
            "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": tof_preset}}
     if exposure_s is not None:
@@ -67,6 +67,7 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
     cones = "" if len(cone_tilts) == 1 and cone_tilts[0] == 30 else "_c" + "-".join(f"{c:g}" for c in cone_tilts)
     step = ("" if spacing_m == 0.2 else f"_s{spacing_m:g}") + ("" if tof_preset == "vl53l4cd" else f"_{tof_preset}")
     step += "" if exposure_s is None else "_eauto" if exposure_s == "auto" else f"_e{float(exposure_s):g}"
+    step += "" if dots == 127 else f"_n{dots}"
     out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{cones}{step}{'' if camera else '_tof'}"
     run(prepare(cfg), out, progress=False)
     return load_run(out)
@@ -126,20 +127,21 @@ def main(argv=None) -> list:
     ap.add_argument("--exposure-s", type=_exposure, default=None,
                     help="camera.exposure_s, seconds or 'auto' (metered on each case's first frame; default: the "
                          "camera's 0.033 s; IMX477 dots on mill scale and rust clip there)")
+    ap.add_argument("--dots", type=int, default=127, help="ring_head.count: laser dots (and ToF beams)")
     ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")
     args = ap.parse_args(argv)
     root = Path(args.out)
     rows = []
-    print(f"{args.frames} frames per case, {args.width} x {args.height}, spp {args.spp}, cone tilts {args.cone_tilts} deg; errors are the worst over the frames")
+    print(f"{args.frames} frames per case, {args.width} x {args.height}, {args.dots} dots, spp {args.spp}, cone tilts {args.cone_tilts} deg; errors are the worst over the frames")
     print("| wall | offset mm | tilt deg | detector | straight | dD mm | d offset mm | d tilt deg | model |")
     print("|---|---|---|---|---|---|---|---|---|")
     for wall in args.walls:
         t0 = time.perf_counter()
         cam = not args.tof_only
         base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts,
-                           spacing_m=args.spacing_m, exposure_s=args.exposure_s)
+                           spacing_m=args.spacing_m, exposure_s=args.exposure_s, dots=args.dots)
         dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
         if cam:
             dets["ring"].calibrate([f.camera for f in base])
@@ -148,7 +150,7 @@ def main(argv=None) -> list:
         for off, tilt in itertools.product(args.offsets, args.tilts):
             frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp, camera=cam,
                                                                      cone_tilts=args.cone_tilts, spacing_m=args.spacing_m,
-                                                                     exposure_s=args.exposure_s)
+                                                                     exposure_s=args.exposure_s, dots=args.dots)
             for name, kind in systems:
                 s = score(dets[name], frames, kind, off, tilt, args.average_m)
                 rows.append({"wall": wall, "offset_mm": off, "tilt_deg": tilt, "detector": name, **s})

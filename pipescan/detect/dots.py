@@ -477,3 +477,63 @@ def choose(R: np.ndarray, A: np.ndarray, geo, bg: float, strong_rel: float, wind
     amp = np.where(np.isfinite(pick_rho), Af.take(base + pick), -np.inf)
     return pick_rho, amp
 
+
+
+def share_crowded(uv: np.ndarray, amp: np.ndarray, e: np.ndarray, px: np.ndarray, py: np.ndarray, wt: np.ndarray,
+                  sigma_px: float, radius_px: float, cone: np.ndarray | None = None, iterations: int = 3) -> tuple[np.ndarray, int]:
+    """Centroids of crowded dots with each window pixel's weight shared among the dots whose spots
+    overlap there, in proportion to each spot's model (a Gaussian of ``sigma_px`` and amplitude
+    ``amp``) at that pixel: the flux-sharing deblend of crowded-field photometry.
+
+    Why: where two dots lie within a few spot widths (two cones' circles 5 px apart at 320 x 240,
+    64 dots), a dot's centroid window holds its neighbour's tail above threshold and the two
+    centroids pull toward each other, 1 px on rendered frames (3-4 mm of range on a 30 deg cone).
+    Sharing each pixel by the spot models removes the pull; the models' positions are the
+    centroids themselves, so it iterates (``iterations`` times) from the plain centroids.
+
+    ``uv`` (n, 2): the plain centroids (NaN where no dot); ``amp`` (n,): each dot's peak above the
+    background; ``e``, ``px``, ``py``, ``wt``: each window pixel's emitter, position and weight
+    (> 0). Only dots with another dot within ``radius_px`` move; with ``cone`` (n,), each dot's
+    cone angle, only a neighbour of another cone counts: neighbours on one cone's image circle lie
+    across the band, and their pull moves a centroid off its epipolar line (the triangulation's gap),
+    not along it (its range), while a spot model a little off the true one would move it along.
+    Returns the centroids and the number of dots that moved (0: none, ``uv`` itself returned).
+    """
+    f = np.flatnonzero(np.isfinite(uv[:, 0]))
+    if len(f) < 2:
+        return uv, 0
+    P = uv[f]
+    d2 = (P[:, None, 0] - P[None, :, 0]) ** 2 + (P[:, None, 1] - P[None, :, 1]) ** 2
+    np.fill_diagonal(d2, np.inf)
+    near = d2 < radius_px * radius_px
+    if cone is not None:
+        c = np.asarray(cone)[f]
+        near &= c[:, None] != c[None, :]
+    deg = near.sum(1)
+    if not deg.any():
+        return uv, 0
+    # neighbour table (n, K) of emitter ids, -1 padded
+    K = int(deg.max())
+    nb = np.full((len(uv), K), -1, np.intp)
+    rows, cols = np.nonzero(near)
+    slot = np.arange(len(rows)) - np.repeat(np.cumsum(deg) - deg, deg)  # (np.nonzero is row-major)
+    nb[f[rows], slot] = f[cols]
+    crowded = np.zeros(len(uv), bool)
+    crowded[f[deg > 0]] = True
+    sel = crowded[e]
+    ec, xc, yc, wc = e[sel], px[sel], py[sel], wt[sel]
+    nbc = nb[ec]  # (entries, K)
+    has = nbc >= 0
+    nbi = np.where(has, nbc, 0)
+    a = np.where(np.isfinite(amp), np.maximum(amp, 0.0), 0.0)
+    inv2s2 = 0.5 / float(sigma_px) ** 2
+    out = uv.copy()
+    for _ in range(iterations):
+        gs = a[ec] * np.exp(-((xc - out[ec, 0]) ** 2 + (yc - out[ec, 1]) ** 2) * inv2s2)
+        gn = np.where(has, a[nbi] * np.exp(-((xc[:, None] - out[nbi, 0]) ** 2 + (yc[:, None] - out[nbi, 1]) ** 2) * inv2s2), 0.0).sum(1)
+        w = wc * gs / np.maximum(gs + gn, 1e-300)
+        S = np.bincount(ec, w, minlength=len(uv))
+        ok = crowded & (S > 0)
+        out[ok, 0] = np.bincount(ec, w * xc, minlength=len(uv))[ok] / S[ok]
+        out[ok, 1] = np.bincount(ec, w * yc, minlength=len(uv))[ok] / S[ok]
+    return out, int(crowded.sum())

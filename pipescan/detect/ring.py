@@ -81,6 +81,7 @@ class RingConfig(SectorThresholds):
     bayer_pattern: str
     bayer_fit: bool
     spot_sigma_px: float
+    deblend: bool
     dot_candidates: int
     dot_strong_rel: float
     dot_continuity_window: int
@@ -115,7 +116,7 @@ class RingConfig(SectorThresholds):
             raise ConfigError(w, "channel", self.channel, "red, gray or max")
         if self.bayer_pattern not in ("RGGB", "BGGR", "GRBG", "GBRG"):
             raise ConfigError(w, "bayer_pattern", self.bayer_pattern, "RGGB, BGGR, GRBG or GBRG")
-        for f in ("bayer_fit", "bayer_raw"):
+        for f in ("bayer_fit", "bayer_raw", "deblend"):
             if not isinstance(getattr(self, f), bool):
                 raise ConfigError(w, f, getattr(self, f), "true or false")
         if not (isinstance(self.spot_sigma_px, (int, float)) and not isinstance(self.spot_sigma_px, bool)
@@ -503,6 +504,7 @@ class RingDetector(Detector):
             # background of the measured red samples (black level + glow), then the matched filter
             sb = np.ascontiguousarray(g).ravel()[geo.band_index[red_band[:: cfg.noise_stride]]]
             b = D.bayer_matched_filter(g - float(np.median(sb)), M, cfg.blur_sigma_px, den)
+            pre_sigma = cfg.blur_sigma_px
         else:
             sigma = max(cfg.blur_sigma_px, cfg.bayer_blur_sigma_px) if bayer else cfg.blur_sigma_px
             if image.ndim == 2 or cfg.channel == "red":
@@ -512,6 +514,7 @@ class RingDetector(Detector):
             else:
                 g = as_gray_float(image[y0:y1, x0:x1], cfg.channel, "camera frame")
             b = cv2.GaussianBlur(g, (0, 0), sigma) if sigma > 0 else g
+            pre_sigma = sigma
         # the band: every pixel where some dot can be, grouped by emitter, sorted by radius
         # (np.take with mode "wrap" (the indices are in range) is the cheapest gather)
         # (the band's values are never gathered whole: each step gathers what it needs from the
@@ -611,6 +614,14 @@ class RingDetector(Detector):
             con = pk - lb
             found &= con >= mrc * _median(con[found])
         uv[~found] = np.nan
+        if cfg.deblend and len(fi) > 1:
+            # crowded dots (a neighbour of another cone within the window plus three spot widths)
+            # share each window pixel by their spot models: no pull toward each other (dots.share_crowded)
+            # (the spot's variance: the dot image, the pre-filter, and on a demosaiced frame the
+            # bilinear interpolation between red sites 2 px apart, a tent of variance 2/3 px^2)
+            s_spot = float(np.sqrt(cfg.spot_sigma_px ** 2 + pre_sigma ** 2 + (2 / 3 if bayer and not raw else 0.0)))
+            uv, stats["n_deblended"] = D.share_crowded(uv, pk - bg, es, geo.band_x.take(sel, mode="wrap"), geo.band_y.take(sel, mode="wrap"),
+                                                       ws, s_spot, w + 3 * s_spot, cone=np.broadcast_to(geo.alpha, (n,)))
         if pattern and cfg.bayer_fit and cfg.channel == "red" and image.ndim == 3 and found.any():
             # the red sites undersample a dot: fit its known shape to them (dots.fit_spots_on_sites)
             red = image[y0:y1, x0:x1, 0]  # (a view: the fit reads ~49 samples a dot)

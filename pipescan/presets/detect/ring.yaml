@@ -7,6 +7,7 @@ bayer_raw: false         # true: Bayer frames filtered on the red sites only (do
 bayer_pattern: RGGB      # the mosaic when the frame says only that it is Bayer (both shipped colour presets are RGGB)
 bayer_fit: true          # on Bayer frames, each dot's position from a least-squares fit of its spot to the red sites (dots.py)
 spot_sigma_px: 0.76      # the dot image's sigma for that fit, px: lens PSF 0.7 (camera.psf_sigma_px) with the pixel box
+deblend: true            # dots closer than the window + 3 spot widths share each pixel by their spot models (dots.share_crowded)
 dot_candidates: 4        # local maxima kept per search band (the strongest, >= peak_window_px apart)
 dot_strong_rel: 0.5      # a candidate counts for the first hit when >= this x the band's strongest (above background; polished walls put weaker reflections nearer)
 dot_continuity_window: 15 # emitters in the running median of band radius around the ring (resists ghost runs up to 7)
