@@ -180,6 +180,7 @@ def frame_truths(view: DatasetView, vis: dict, system: str, skip: set) -> tuple:
     """(FrameTruth per frame, FeatureInfo per feature) for ``system`` (camera, tof or fusion)."""
     from .labels import label_for_feature
     from .scoring import FeatureInfo, FrameTruth, reportable_sides
+    from .trajectory import pose_in_pipe
 
     net = view.network
     feats = net.features
@@ -205,8 +206,13 @@ def frame_truths(view: DatasetView, vis: dict, system: str, skip: set) -> tuple:
         sides = fi.sides if fi else ()
         if fi and fi.kind == "elbow":
             sides = ()
+        pose = {}
+        if label == "straight" and net.spec.segments[net.segment_at(f.s_m)].kind == "straight":
+            # what the pose-aware detectors fit: the robot's offset and tilt against the pipe's axis
+            off_m, tilt = pose_in_pipe(net, f.s_m, view.pose(f))
+            pose = {"axis_offset_mm": (off_m[0] * 1e3, off_m[1] * 1e3), "axis_tilt_deg": tilt}
         truths.append(FrameTruth(f.index, f.s_m, label, sides, fi.index if fi else -1,
-                                 no_data=not has_data(f, system), scored=scored, diameter_mm=d_mm))
+                                 no_data=not has_data(f, system), scored=scored, diameter_mm=d_mm, **pose))
     return truths, infos
 
 
@@ -329,7 +335,7 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
         report["repeatability"] = {
             name: repeatability([r[name].get("events", {}).get("sequence", []) for r in runs if "error" not in r[name]])
             for name in detectors}
-        report["per_dataset"] = [{n: {k: r[n].get(k) for k in ("accuracy", "false_alarms_per_m", "diameter_error_mm", "error")}
+        report["per_dataset"] = [{n: {k: r[n].get(k) for k in ("accuracy", "false_alarms_per_m", "diameter_error_mm", "centring", "error")}
                                   for n in detectors} for r in runs]
     return report
 

@@ -74,13 +74,16 @@ def _metric(sec, key):
     if key == "diameter_mean_mm":
         d = sec.get("diameter_error_mm")
         return None if d is None else d["mean"]
+    if key == "centring_offset_rms_mm":
+        c = sec.get("centring")
+        return None if c is None else c["offset_error_mm"]["rms"]
     if key == "event_recall":
         return (sec.get("events") or {}).get("recall")
     return sec.get(key)
 
 
 METRICS = (("accuracy", "{:.1%}", "{:+.1%}"), ("false_alarms_per_m", "{:.2f}", "{:+.2f}"),
-           ("diameter_mean_mm", "{:+.2f}", "{:+.2f}"), ("event_recall", "{:.0%}", "{:+.0%}"), ("frames_per_s", "{:.0f}", "{:+.0f}"))
+           ("diameter_mean_mm", "{:+.2f}", "{:+.2f}"), ("centring_offset_rms_mm", "{:.2f}", "{:+.2f}"), ("event_recall", "{:.0%}", "{:+.0%}"), ("frames_per_s", "{:.0f}", "{:+.0f}"))
 
 
 def compare(reports: list, out: Path) -> Path:

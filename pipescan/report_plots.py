@@ -193,6 +193,15 @@ def evaluation_markdown(report: dict, figs: dict) -> str:
     for name, sec in _ok(report).items():
         for d in sec["detection_distance_m"]:
             lines.append(f"| {name} | {d['kind']} | {d['s_start_m']:.2f} | {_f(d['detection_distance_m'], '{:.3f}')} | {_f(d['geometric_limit_m'], '{:.3f}')} |")
+    cen = [(name, sec["centring"]) for name, sec in _ok(report).items() if sec.get("centring")]
+    if cen:
+        lines += ["", "## Centring (straight-truth frames: the fitted pipe axis against the robot's true pose)", "",
+                  "| detector | frames | offset error mm (rms, p95, worst) | tilt error deg (rms, p95, worst) | largest true offset mm, tilt deg | frames without a pose |",
+                  "|---|---|---|---|---|---|"]
+        for name, c in cen:
+            o, t = c["offset_error_mm"], c["tilt_error_deg"]
+            lines.append(f"| {name} | {c['frames']} | {o['rms']:.2f}, {o['p95']:.2f}, {o['worst']:.2f} | {t['rms']:.2f}, {t['p95']:.2f}, {t['worst']:.2f} | "
+                         f"{c['largest_true_offset_mm']:.2f}, {c['largest_true_tilt_deg']:.2f} | {c['frames_without_pose']} |")
     bends = [(name, e) for name, sec in _ok(report).items() for e in sec.get("events", {}).get("list", []) if "bend_angle_deg" in e]
     if bends:
         lines += ["", "## Bend angles (degrees; the robot's heading change over the event)", "",

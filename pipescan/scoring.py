@@ -23,12 +23,15 @@ Metrics (:func:`score`): ``accuracy`` per scored frame; ``confusion`` over :data
 feature (how far before its start it was first correctly reported, beside the geometric limit: the
 distance at the first frame any ray reached it); ``false_alarms_per_m`` (runs of consecutive
 straight-truth frames reported as a feature, per metre of scored straight path); ``diameter_error_mm``
-(mean, std, worst |error|); ``events`` (tracker events matched to features: precision and recall);
+(mean, std, worst |error|); ``centring`` (:func:`centring`: on straight-truth frames, the fitted pipe
+axis of a pose-aware detector against the robot's true offset and tilt in the pipe, mm and deg);
+``events`` (tracker events matched to features: precision and recall);
 ``no_data_frames``; ``not_scored_frames``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +69,9 @@ class FrameTruth:
     no_data: bool = False
     scored: bool = True
     diameter_mm: float | None = None
+    # the robot's true pose against the pipe axis (straight pipe only): (left, up) mm, (yaw, pitch) deg
+    axis_offset_mm: tuple | None = None
+    axis_tilt_deg: tuple | None = None
 
 
 def reportable_sides(sides) -> tuple:
@@ -144,6 +150,7 @@ def score(truth: list, dets: list, features: list, events=None) -> dict:
     diam = ({"frames": int(len(errs)), "mean": float(errs.mean()), "std": float(errs.std()),
              "worst": float(np.max(np.abs(errs)))} if len(errs) else None)
     out = {
+        "centring": centring(straight),
         "frames": len(truth),
         "scored_frames": n,
         "accuracy": float(np.mean(correct)) if n else None,
@@ -160,6 +167,29 @@ def score(truth: list, dets: list, features: list, events=None) -> dict:
     if events is not None:
         out["events"] = match_events(events, features)
     return out
+
+
+def _spread(x) -> dict:
+    x = np.asarray(x, float)
+    return {"mean": float(x.mean()), "rms": float(np.sqrt(np.mean(x * x))), "p95": float(np.percentile(x, 95)), "worst": float(x.max())}
+
+
+def centring(pairs) -> dict | None:
+    """The fitted pipe axis (``Detection.axis_offset_mm`` / ``axis_tilt_deg``) against the robot's
+    true pose, over (FrameTruth, Detection) pairs of straight-truth frames with a truth pose: the
+    size of the offset error vector (mm) and of the tilt error vector (deg; a tilt the detector did
+    not fit, or found not significant, counts as 0). None where the detector reports no pose at all
+    (the study's detectors); ``frames_without_pose`` counts the frames where a pose-aware one fell back."""
+    cand = [(t, d) for t, d in pairs if t.axis_offset_mm is not None]
+    posed = [(t, d) for t, d in cand if d.axis_offset_mm is not None]
+    if not posed:
+        return None
+    eo = [math.hypot(d.axis_offset_mm[0] - t.axis_offset_mm[0], d.axis_offset_mm[1] - t.axis_offset_mm[1]) for t, d in posed]
+    et = [math.hypot(*np.subtract(d.axis_tilt_deg if d.axis_tilt_deg is not None else (0.0, 0.0), t.axis_tilt_deg)) for t, d in posed]
+    true_off = max(math.hypot(*t.axis_offset_mm) for t, _ in posed)
+    true_tilt = max(math.hypot(*t.axis_tilt_deg) for t, _ in posed)
+    return {"frames": len(posed), "frames_without_pose": len(cand) - len(posed), "offset_error_mm": _spread(eo),
+            "tilt_error_deg": _spread(et), "largest_true_offset_mm": true_off, "largest_true_tilt_deg": true_tilt}
 
 
 def match_events(events, features, tol_m: float = EVENT_TOL_M) -> dict:

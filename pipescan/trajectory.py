@@ -102,6 +102,20 @@ def robot_pose(net: Network, s: float, cfg: TrajectoryConfig | None = None) -> n
     return T
 
 
+def pose_in_pipe(net: Network, s: float, T_world_from_robot) -> tuple[tuple, tuple]:
+    """The robot's pose against the centreline frame at ``s``, as ``trajectory`` states it and the
+    pose-aware detectors report it: ``((left, up) offset in m, (yaw, pitch) tilt in deg)``; the
+    inverse of :func:`robot_pose` (yaw turns the nose to the left, pitch puts it down).
+    Where the path is straight this is the robot's pose against the pipe's axis."""
+    f = net.frame_at(s)
+    T = np.asarray(T_world_from_robot, float)
+    d = T[:3, 3] - f.o
+    x = T[:3, 0]
+    yaw = math.atan2(float(x @ f.l), float(x @ f.t))
+    pitch = math.asin(max(-1.0, min(1.0, -float(x @ f.u))))
+    return (float(d @ f.l), float(d @ f.u)), (math.degrees(yaw), math.degrees(pitch))
+
+
 def _feature_dict(f, s):
     return {
         "kind": f.kind,
