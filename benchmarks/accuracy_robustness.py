@@ -43,9 +43,11 @@ segments:
 
 def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames: int = 3, width: int = 320, height: int = 240,
                 spp: int = 2, seed: int = 5, camera: bool = True, cone_tilts=(30.0,), spacing_m: float = 0.2,
-                tof_preset: str = "vl53l4cd", exposure_s: float | str | None = None, dots: int = 127):
+                tof_preset: str = "vl53l4cd", exposure_s: float | str | None = None, dots: int = 127,
+                tof_integration_s: float | None = None):
     """Render one case; returns the loaded frames (:func:`pipescan.dataset.load_run`).
-    ``camera=False``: the ToF ring only (the camera's detector is then not scored)."""
+    ``camera=False``: the ToF ring only (the camera's detector is then not scored).
+    ``tof_integration_s``: the ToF preset's ``optics.integration_time_s`` (default: the preset's)."""
     from pipescan.dataset import load_run
     from pipescan.render import prepare, run
 
@@ -59,6 +61,8 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
            "ring_head": {"count": dots, "radius_m": 0.015, "tilt_deg": list(cone_tilts) if len(cone_tilts) > 1 else float(cone_tilts[0])},
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
            "render": {"spp": spp, "max_depth": 6}, "sensor": {"preset": "imx477"}, "tof": {"preset": tof_preset}}
+    if tof_integration_s is not None:
+        cfg["tof"]["optics"] = {"integration_time_s": float(tof_integration_s)}
     if exposure_s is not None:
         cfg["camera"]["exposure_s"] = exposure_s if exposure_s == "auto" else float(exposure_s)
     if not camera:
@@ -68,6 +72,7 @@ def render_case(root: Path, wall: str, offset_mm: float, tilt_deg: float, frames
     step = ("" if spacing_m == 0.2 else f"_s{spacing_m:g}") + ("" if tof_preset == "vl53l4cd" else f"_{tof_preset}")
     step += "" if exposure_s is None else "_eauto" if exposure_s == "auto" else f"_e{float(exposure_s):g}"
     step += "" if dots == 127 else f"_n{dots}"
+    step += "" if tof_integration_s is None else f"_ti{float(tof_integration_s):g}"
     out = root / f"{wall}_o{offset_mm:g}_t{tilt_deg:g}{cones}{step}{'' if camera else '_tof'}"
     run(prepare(cfg), out, progress=False)
     return load_run(out)
@@ -128,6 +133,9 @@ def main(argv=None) -> list:
                     help="camera.exposure_s, seconds or 'auto' (metered on each case's first frame; default: the "
                          "camera's 0.033 s; IMX477 dots on mill scale and rust clip there)")
     ap.add_argument("--dots", type=int, default=127, help="ring_head.count: laser dots (and ToF beams)")
+    ap.add_argument("--tof-integration-s", type=float, default=None,
+                    help="tof.optics.integration_time_s: the ToF integration time, s (default: the preset's; "
+                         "VL53L4CD 0.01, its timing budget 10-200 ms)")
     ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")
@@ -141,7 +149,8 @@ def main(argv=None) -> list:
         t0 = time.perf_counter()
         cam = not args.tof_only
         base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts,
-                           spacing_m=args.spacing_m, exposure_s=args.exposure_s, dots=args.dots)
+                           spacing_m=args.spacing_m, exposure_s=args.exposure_s, dots=args.dots,
+                           tof_integration_s=args.tof_integration_s)
         dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
         if cam:
             dets["ring"].calibrate([f.camera for f in base])
@@ -150,7 +159,8 @@ def main(argv=None) -> list:
         for off, tilt in itertools.product(args.offsets, args.tilts):
             frames = base if off == 0 and tilt == 0 else render_case(root, wall, off, tilt, args.frames, args.width, args.height, args.spp, camera=cam,
                                                                      cone_tilts=args.cone_tilts, spacing_m=args.spacing_m,
-                                                                     exposure_s=args.exposure_s, dots=args.dots)
+                                                                     exposure_s=args.exposure_s, dots=args.dots,
+                                                                     tof_integration_s=args.tof_integration_s)
             for name, kind in systems:
                 s = score(dets[name], frames, kind, off, tilt, args.average_m)
                 rows.append({"wall": wall, "offset_mm": off, "tilt_deg": tilt, "detector": name, **s})

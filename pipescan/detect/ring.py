@@ -338,6 +338,8 @@ class _Geometry:
         self.phi = ring.phi
         self.phi.flags.writeable = False
         self.alpha = ring.alpha
+        # several cone angles: their dots lie on separate image circles, and may crowd (deblend)
+        self.multi_cone = bool(np.ndim(ring.alpha) > 0 and np.ptp(ring.alpha) > 0)
         self.phi_order = np.argsort(self.phi)
         # nearest emitter line for every image angle (a look-up table, any n)
         size = 360 * self.LUT_PER_DEG
@@ -614,14 +616,15 @@ class RingDetector(Detector):
             con = pk - lb
             found &= con >= mrc * _median(con[found])
         uv[~found] = np.nan
-        if cfg.deblend and len(fi) > 1:
+        stats["n_deblended"] = 0
+        if cfg.deblend and geo.multi_cone and found.sum() > 1:
             # crowded dots (a neighbour of another cone within the window plus three spot widths)
             # share each window pixel by their spot models: no pull toward each other (dots.share_crowded)
             # (the spot's variance: the dot image, the pre-filter, and on a demosaiced frame the
             # bilinear interpolation between red sites 2 px apart, a tent of variance 2/3 px^2)
             s_spot = float(np.sqrt(cfg.spot_sigma_px ** 2 + pre_sigma ** 2 + (2 / 3 if bayer and not raw else 0.0)))
             uv, stats["n_deblended"] = D.share_crowded(uv, pk - bg, es, geo.band_x.take(sel, mode="wrap"), geo.band_y.take(sel, mode="wrap"),
-                                                       ws, s_spot, w + 3 * s_spot, cone=np.broadcast_to(geo.alpha, (n,)))
+                                                       ws, s_spot, w + 3 * s_spot, cone=geo.alpha)
         if pattern and cfg.bayer_fit and cfg.channel == "red" and image.ndim == 3 and found.any():
             # the red sites undersample a dot: fit its known shape to them (dots.fit_spots_on_sites)
             red = image[y0:y1, x0:x1, 0]  # (a view: the fit reads ~49 samples a dot)
