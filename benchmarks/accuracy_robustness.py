@@ -20,6 +20,8 @@ sets the camera's exposure (at the default 33 ms the 1 mW dots clip on mill scal
 or ``auto`` (each case meters its first frame: ``camera.exposure_s: auto``). ``--average-m 0.2``
 scores the pose averaged over that much straight pipe behind each frame (``PoseHold(average_m=)``),
 on the frames whose window is full (``--spacing-m`` sets the frame spacing, ``--frames`` the count).
+``--tof-integration-s 0.05`` sets the ToF preset's ``optics.integration_time_s`` (VL53L4CD: 0.01 s; the
+part's timing budget runs 10-200 ms): counts, hence range noise, scale with it.
 """
 
 from __future__ import annotations
