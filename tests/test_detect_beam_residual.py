@@ -170,6 +170,22 @@ def test_range_offset_calibrated_in_a_reference_bore(bias_mm):
         assert d.label == "straight" and abs(d.diameter_mm - 100) < 0.3, (d.label, d.diameter_mm)
 
 
+def test_jig_bore_is_the_nominal():
+    """Calibrated in a jig of known bore, the nominal diameter is the jig's: the floor thresholds
+    measure a frame's diameter from the beams at the median range alone, in whole millimetres (a
+    125 mm bore, 1 mm range steps, 2 mm noise: the three frames' median read 124.46 mm, and every
+    frame the nominal hypothesis won then read that)."""
+    ring = RingHead(count=127)
+    big = 0.0625
+    jig = [_biased(PipeScene(big), ring, -1.0e-3, s, sigma_m=2e-3) for s in range(3)]
+    det = make_detector("beam-residual")
+    det.calibrate(jig, reference_diameter_mm=125.0)
+    assert det.config.nominal_diameter_mm == 125.0
+    for k in range(6):
+        d = det.detect(_biased(PipeScene(big), ring, -1.0e-3, 50 + k, sigma_m=2e-3))
+        assert d.label == "straight" and abs(d.diameter_mm - 125.0) < 0.3, d.diameter_mm
+
+
 def test_range_offset_preset_and_bad_values():
     ring = RingHead(count=64)
     fr = range_frame(PipeScene(R), ring)

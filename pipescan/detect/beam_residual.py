@@ -482,6 +482,11 @@ class BeamResidualDetector(Detector):
             alpha = validate_range_frame(frames[0])["ring"].alpha
             min_sigma = 1e3 * float(q) * float(np.max(np.sin(alpha))) / np.sqrt(12.0)
         self.config, sigma = calibrated(floor, D, res, len(frames), min_sigma_mm=min_sigma, sigma_scale=scale)
+        if reference_diameter_mm is not None:
+            # the jig's bore is known: it is the nominal, not the frames' median diameter, which
+            # the floor thresholds measure from the beams at the median range alone, in whole
+            # millimetres where the noise is below the range quantum (125 mm bore: 124.46 mm)
+            self.config = dataclasses.replace(self.config, nominal_diameter_mm=float(reference_diameter_mm))
         self.calibration = {"sigma_mm": sigma, "diameter_mm": float(np.median(D)), "n_frames": len(frames),
                             "range_offset_mm": offset, "reference_diameter_mm": reference_diameter_mm}
 
