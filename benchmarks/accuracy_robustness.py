@@ -141,6 +141,8 @@ def main(argv=None) -> list:
     ap.add_argument("--cone-tilts", type=float, nargs="+", default=[30.0], help="ring_head.tilt_deg: one cone angle, or several (cycled by slot)")
     ap.add_argument("--reference-bore-mm", type=float, default=None,
                     help="calibrate beam-residual's range offset in a reference bore of this diameter (the centred case as a jig)")
+    ap.add_argument("--footprint-wall", default=None,
+                    help="beam-residual's footprint_wall: the wall's BRDF in its footprint model (lambertian, the preset's, or a material name)")
     args = ap.parse_args(argv)
     root = Path(args.out)
     rows = []
@@ -153,7 +155,8 @@ def main(argv=None) -> list:
         base = render_case(root, wall, 0.0, 0.0, args.frames, args.width, args.height, args.spp, camera=cam, cone_tilts=args.cone_tilts,
                            spacing_m=args.spacing_m, exposure_s=args.exposure_s, dots=args.dots,
                            tof_integration_s=args.tof_integration_s)
-        dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual")}
+        fw = {} if args.footprint_wall is None else {"footprint_wall": args.footprint_wall}
+        dets = {"ring": make_detector("ring"), "beam-residual": make_detector("beam-residual", **fw)}
         if cam:
             dets["ring"].calibrate([f.camera for f in base])
         dets["beam-residual"].calibrate([f.tof for f in base], reference_diameter_mm=args.reference_bore_mm)

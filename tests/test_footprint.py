@@ -131,3 +131,80 @@ def test_footprint_model_is_a_bool():
 
     with pytest.raises(ConfigError, match="footprint_model"):
         make_detector("beam-residual", footprint_model="yes")
+
+
+def test_wall_brdf_is_mitsubas_eval(variant):
+    """:class:`WallBRDF` (numpy) against Mitsuba's ``bsdf.eval`` (``f_r cos theta_o``) of the very
+    BSDF the ToF scene compiles (``mono`` at 940 nm), near the monostatic directions a ToF beam
+    sees and off them: polished steel (GGX alpha 0.05, 1 % diffuse), mill scale and grey paint."""
+    import mitsuba as mi
+
+    from pipescan.detect.footprint import WallBRDF
+    from pipescan.materials import load_material
+
+    rng = np.random.default_rng(3)
+    th = np.radians(rng.uniform(0, 85, 200))
+    ph = rng.uniform(0, 2 * np.pi, 200)
+    wi = np.c_[np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)]
+    wo = wi + rng.normal(0, 0.05, wi.shape) * (np.arange(200) < 150)[:, None]  # 3 in 4 near the back-direction
+    wo[150:] = rng.normal(0, 1, (50, 3))
+    wo[:, 2] = np.abs(wo[:, 2])
+    wo /= np.linalg.norm(wo, axis=1)[:, None]
+    for name in ("polished_steel", "mill_scale_steel", "lambertian_grey"):
+        mat = load_material(name)
+        b = mi.load_dict(mat.bsdf("mono", 940.0))
+        si = mi.SurfaceInteraction3f()  # the local frame: normal +z
+        si.wi = mi.Vector3f(*(np.ascontiguousarray(wi[:, k], dtype=np.float32) for k in range(3)))
+        ref = np.asarray(b.eval(mi.BSDFContext(), si, mi.Vector3f(*(np.ascontiguousarray(wo[:, k], dtype=np.float32) for k in range(3)))))
+        ref = ref[0] if ref.ndim > 1 else ref  # RGB variants: the channels are equal (mono dict)
+        got = WallBRDF(mat, 940.0).fcos(np.array([0.0, 0.0, 1.0]), wi, wo)
+        np.testing.assert_allclose(got, ref, rtol=2e-3, atol=1e-6 * float(np.max(ref)), err_msg=name)
+
+
+@pytest.mark.parametrize("offset_mm,tilt_deg", [((0.0, 0.0), (0.0, 0.0)), ((3.54, 3.54), (1.41, 1.41)), ((-3.0, 2.0), (1.5, -1.0))])
+def test_a_glossy_wall_model_equals_the_simulators_noise_free_reading(variant, offset_mm, tilt_deg):
+    """Polished steel, a 20/60 deg two-cone VL53L4CD head, noise off, one bounce, no unit bias or
+    rounding: with ``footprint_wall: polished_steel`` (the wall's GGX lobe, and the firmware's
+    histogram peak) the model is the simulator's reading beam by beam on both cones; the Lambertian
+    model is off by 0.5-2.6 mm, and by up to 0.6 mm sd around the ring on the grazing (20 deg) cone."""
+    from pipescan.detect.footprint import model_for
+    from pipescan.materials import load_material
+    from pipescan.tof import scenes as S
+
+    sc = S.scene(pipe=S.cylinder_pipe(R_PIPE, bsdf=load_material("polished_steel").bsdf("mono", 940.0)))
+    ring = RingHead(count=32, radius_m=0.015, tilt_deg=[20.0, 60.0])
+    p = load_preset("vl53l4cd", waveform={"noise": False}, max_bounces=1,
+                    firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0})
+    T = _pose(tuple(v * 1e-3 for v in offset_mm), tilt_deg)
+    tab = ToFSimulator(sc, ring, p)(T, 0).table
+    assert (tab["status"] == "valid").all()
+    measured = tab["range_m"] - tab["true_range_m"]
+    c, a = _pipe_in_robot(T)
+    glossy = model_for(ring, p.as_dict(), "polished_steel")
+    lam = model_for(ring, p.as_dict())
+    assert glossy.wall is not None and glossy.peak is not None and lam.wall is None and lam.peak is None
+    err = (measured - glossy.bias_m(c, a, R_PIPE)) * 1e3
+    err_l = (measured - lam.bias_m(c, a, R_PIPE)) * 1e3
+    cone = np.degrees(np.asarray(ring.alpha)).round()
+    for k in (20.0, 60.0):
+        m = cone == k
+        # measured: 0.003-0.013 mm rms, 0.09 mm at most (Lambertian: 0.5 mm on the 60 deg cone, 2.5 on the 20)
+        assert np.sqrt(np.mean(err[m] ** 2)) < 0.03, (k, err[m].round(3))
+        assert np.abs(err[m]).max() < 0.15, (k, err[m].round(3))
+        assert np.sqrt(np.mean(err_l[m] ** 2)) > 0.4
+    if any(offset_mm) or any(tilt_deg):
+        assert np.std(err_l[cone == 20.0]) > 0.3 > 10 * np.std(err[cone == 20.0])  # the pose-dependent part the lobe makes
+
+
+def test_footprint_wall_is_lambertian_or_a_material():
+    from pipescan.detect import make_detector
+    from pipescan.errors import ConfigError
+
+    assert make_detector("beam-residual").config.footprint_wall == "lambertian"
+    assert make_detector("beam-residual", footprint_wall="polished_steel").config.footprint_wall == "polished_steel"
+    for bad in ("no_such_wall", 3, "", None, "pvc"):
+        with pytest.raises(ConfigError, match="footprint_wall") as e:
+            make_detector("beam-residual", footprint_wall=bad)
+        assert "lambertian" in str(e.value) and "polished_steel" in str(e.value)
+    with pytest.raises(ConfigError, match="plastic"):
+        make_detector("beam-residual", footprint_wall="pvc")

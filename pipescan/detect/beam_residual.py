@@ -29,7 +29,8 @@ the robot's offset and tilt are reported (``Detection.axis_offset_mm`` / ``axis_
 ``calibrate(frames)`` on a straight-pipe run sets the nominal diameter and widens the thresholds to
 ``noise_k`` times the measured residual scatter (never below the preset floors).
 
-**Footprint model** (``footprint_model``, preset true): a wide beam reads the return-weighted mean
+**Footprint model** (``footprint_model``, preset true; the wall's BRDF ``footprint_wall``, preset
+``lambertian``, or the pipe's material name, e.g. ``polished_steel``): a wide beam reads the return-weighted mean
 range of its footprint, not its central ray's (:mod:`pipescan.detect.footprint`: a VL53L4CD on a
 centred 30/45 degree head reads about 1.6 mm short in a 100 mm bore), and that bias changes beam by
 beam with the robot's offset and tilt. Each frame's ranges first lose the bias of a centred robot
@@ -42,6 +43,10 @@ tables) and one-ray beams are read as before. Noise-free, on a Lambertian pipe, 
 of the 0.17 deg tilt error that a 2 deg tilt and 5 mm offset gave without it; on rendered mill
 scale and rust over 25 frames a case, the mean tilt error fell from up to 0.45 deg to within
 0.1 deg (what is left is each frame's noise: ``tests/test_footprint.py``, ``docs/detectors.md``).
+A glossy wall needs its own BRDF (``footprint_wall``: the user names the pipe's material; it is not
+read from the frame): on polished steel, 20/60 degree cones, 25 frames averaged over 0.2 m at a
+50 ms integration, the worst tilt error fell from 0.37 deg (Lambertian) to 0.15 deg, the worst
+offset error from 0.21 to 0.12 mm (``benchmarks/accuracy_robustness.py --footprint-wall``).
 
 **Range offset** (``range_offset_mm``, preset 0): every valid range is read as ``range - offset``.
 A real ToF unit's range is biased by its optics and firmware, and in a pipe by its beam: a wide
@@ -110,12 +115,14 @@ class BeamResidualConfig(SectorThresholds):
     no_return_atol_m: float
     range_offset_mm: float | tuple = 0.0
     footprint_model: bool = True
+    footprint_wall: str = "lambertian"
 
     def __post_init__(self):
         w = "detector 'beam-residual'"
         self.check_sector_fields(w)
         if not isinstance(self.footprint_model, (bool, np.bool_)):
             raise ConfigError(w, "footprint_model", self.footprint_model, "true or false")
+        _check_footprint_wall(w, self.footprint_wall)
         for k, v in self.status_classes.items():
             if v not in _CLASS_CODE:
                 raise ConfigError(w, f"status_classes.{k}", v, f"one of {sorted(_CLASS_CODE)}")
@@ -128,6 +135,29 @@ class BeamResidualConfig(SectorThresholds):
                               "a finite range offset in mm, |offset| < 50, or a list of them (one per active beam)")
         if isinstance(self.range_offset_mm, list):
             object.__setattr__(self, "range_offset_mm", tuple(float(v) for v in self.range_offset_mm))
+
+
+def _check_footprint_wall(w: str, wall) -> None:
+    """``footprint_wall``: ``lambertian``, or a material (shipped name or ``*.yaml`` path) of a model
+    the footprint can evaluate (:data:`pipescan.detect.footprint.WALL_MODELS`)."""
+    from ..materials import list_materials, load_material
+    from .footprint import WALL_MODELS
+
+    if wall == "lambertian":
+        return
+
+    def allowed():
+        names = [n for n in list_materials() if load_material(n).model in WALL_MODELS]
+        return f"'lambertian' or a {'/'.join(WALL_MODELS)} material ({', '.join(names)}, or such a material's .yaml file)"
+
+    if not isinstance(wall, str) or not wall:
+        raise ConfigError(w, "footprint_wall", wall, allowed())
+    try:
+        m = load_material(wall)
+    except (ConfigError, OSError, ValueError):
+        raise ConfigError(w, "footprint_wall", wall, allowed()) from None
+    if m.model not in WALL_MODELS:
+        raise ConfigError(w, "footprint_wall", f"{wall} (model {m.model})", allowed())
 
 
 class BeamResidualDetector(Detector):
@@ -170,7 +200,7 @@ class BeamResidualDetector(Detector):
             return None
         from .footprint import model_for
 
-        m = model_for(f["ring"], (getattr(frame, "meta", None) or {}).get("preset_config"))
+        m = model_for(f["ring"], (getattr(frame, "meta", None) or {}).get("preset_config"), self.config.footprint_wall)
         return None if m is None or m.trivial else m
 
     def _radius_guess(self, f):

@@ -31,6 +31,7 @@ noise_k: 4.0
 no_return_atol_m: 1.0e-9
 range_offset_mm: 0.0     # the sensor's range bias, mm: ranges are read as range - offset (calibrate(frames, reference_diameter_mm=D) measures it)
 footprint_model: true    # take out the wide beam's footprint bias at the fitted pose (pipescan/detect/footprint.py; frames that name their ToF preset)
+footprint_wall: lambertian   # the wall's BRDF in that model: lambertian, or the pipe's material (materials/*.yaml, e.g. polished_steel: its glossy lobe weights the footprint)
 ovality_threshold: 0.02  # (Dmax - Dmin)/Dnom of a smooth whole-ring profile above this -> diameter_change
 smooth_rms_mm: 0.3       # ... if the 2-theta Fourier fit leaves at most this rms
 ovality_max_shift_mm: 1.0   # ... and the profile is not shifted (a shift is a bend or a decentred robot)
