@@ -141,3 +141,29 @@ def test_matrix_rendered_polished_two_cones_saturated_dots(tmp_path):
     ring.calibrate([f.camera for f in base])
     s = acc.score(ring, case[1:], "camera", 0.0, 2.0)
     assert s["straight"] == 1.0 and s["dD"] <= 0.5 and s["dO"] <= 0.5 and s["dT"] <= 0.2, s
+
+
+def test_matrix_rendered_polished_tof_glossy_footprint(tmp_path):
+    """beam-residual on polished steel, the matrix's worst ToF corner (5 mm off, 2 deg): 20/60 deg
+    cones, a 50 ms integration, the pose averaged over 0.2 m, the wall's BRDF in the footprint
+    model (``footprint_wall: polished_steel``). Noise-free the Lambertian model leaves the grazing
+    cone's footprint 0.5 mm sd off around the ring at this pose; with the glossy BRDF the tilt is
+    within the goal and the Lambertian reading of the same frames is not (12 frames, 8 scored:
+    tilt 0.14 against 0.33 deg, offset 0.12 / 0.13 mm, dD 0.20 / 0.21 mm)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("acc", Path(__file__).parent.parent / "benchmarks" / "accuracy_robustness.py")
+    acc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(acc)
+    kw = dict(frames=12, camera=False, cone_tilts=(20.0, 60.0), spacing_m=0.05, tof_integration_s=0.05)
+    base = acc.render_case(tmp_path, "polished_steel", 0.0, 0.0, **kw)
+    case = acc.render_case(tmp_path, "polished_steel", 5.0, 2.0, **kw)
+    got = {}
+    for wall in ("polished_steel", "lambertian"):
+        det = make_detector("beam-residual", footprint_wall=wall)
+        det.calibrate([f.tof for f in base], reference_diameter_mm=100)
+        got[wall] = acc.score(det, case, "tof", 5.0, 2.0, average_m=0.2)
+    s = got["polished_steel"]
+    assert s["n"] >= 6 and s["straight"] == 1.0 and s["dD"] <= 0.5 and s["dO"] <= 0.5 and s["dT"] <= 0.2, got
+    assert got["lambertian"]["dT"] > s["dT"] + 0.05, got
