@@ -400,6 +400,49 @@ CATALOGUE: list[Bug] = [
         "                and r[\"max_dev_mm\"] < 0 * cfg.lone_beam_factor * (cfg.far_mm if r[\"kind\"] == \"far\" else cfg.near_mm)):\n",
         ("tests/test_two_cone_head.py::test_a_lone_noisy_beam_is_not_a_feature",),
     ),
+    # ---------------------------------------------------------------- session of 2026-12-24
+    Bug(
+        "deblend-no-sharing",
+        "ring deblend: a window pixel's weight not shared with the neighbour's spot model (the plain, pulled centroid)",
+        "pipescan/detect/dots.py",
+        "        w = wc * gs / np.maximum(gs + gn, 1e-300)\n",
+        "        w = wc * gs / np.maximum(gs + 0 * gn, 1e-300)\n",
+        ("tests/test_deblend.py::test_shared_centroids_recover_two_overlapping_spots",
+         "tests/test_deblend.py::test_crowded_two_cone_frame_ranges_against_truth"),
+    ),
+    Bug(
+        "deblend-same-cone",
+        "ring deblend: neighbours on the same cone's circle shared too (their pull is across the band)",
+        "pipescan/detect/dots.py",
+        "        near &= c[:, None] != c[None, :]\n",
+        "        near &= c[:, None] == c[:, None]\n",
+        ("tests/test_deblend.py::test_only_crowded_dots_of_other_cones_move",),
+    ),
+    Bug(
+        "centring-pitch-sign",
+        "centring truth: the robot's pitch read with the wrong sign (nose up for nose down)",
+        "pipescan/trajectory.py",
+        "    pitch = math.asin(max(-1.0, min(1.0, -float(x @ f.u))))\n",
+        "    pitch = math.asin(max(-1.0, min(1.0, float(x @ f.u))))\n",
+        ("tests/test_centring.py::test_pose_in_pipe_signs_against_the_geometry",
+         "tests/test_centring.py::test_evaluate_reports_centring_on_an_off_centre_tilted_run"),
+    ),
+    Bug(
+        "jig-nominal-median",
+        "beam-residual jig calibration: the nominal diameter from the frames' (undithered) median, not the jig's bore",
+        "pipescan/detect/beam_residual.py",
+        "            self.config = dataclasses.replace(self.config, nominal_diameter_mm=float(reference_diameter_mm))\n",
+        "            pass\n",
+        ("tests/test_detect_beam_residual.py::test_jig_bore_is_the_nominal",),
+    ),
+    Bug(
+        "footprint-wall-ignored",
+        "beam-residual footprint model: the wall's BRDF ignored (Lambertian weights whatever footprint_wall says)",
+        "pipescan/detect/footprint.py",
+        "            cos_o = self.wall.fcos(inward, -self.dirs, v)\n",
+        "            cos_o = np.clip(np.einsum(\"ijk,ijk->ij\", inward, v), 0.0, None)\n",
+        ("tests/test_robustness_matrix.py::test_matrix_rendered_polished_tof_glossy_footprint",),
+    ),
 ]
 
 NOT_APPLICABLE: list[NotApplicable] = [
