@@ -246,13 +246,14 @@ def _sensor_input(f, system):
     return f.camera if system == "camera" else f.tof
 
 
-def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, cal_desc: str, pose_hold: bool = True) -> dict:
+def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, cal_desc: str, pose_hold: bool = True,
+                      params: dict | None = None, pose_average_m: float = 0.0) -> dict:
     from .detect import FeatureTracker, make_detector
     from .detect.pose_hold import PoseHold
     from .scoring import score
 
     system = SYSTEM_OF.get(name)
-    section = {"system": system, "calibration": {"on": cal_desc, "frames": len(cal)}}
+    section = {"system": system, "calibration": {"on": cal_desc, "frames": len(cal)}, "params": dict(params or {})}
     truths, infos = frame_truths(view, vis, system, skip)
     if all(t.no_data for t in truths):
         # e.g. a camera detector on a ToF-only dataset: reported as no data, not as an error
@@ -263,7 +264,7 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
                         "note": f"no frame of this dataset has {system} data"})
         return section
     try:
-        det = make_detector(name)
+        det = make_detector(name, **(params or {}))
         cal_in = [_sensor_input(f, system) for f in cal if has_data(f, system)]
         if not cal_in:
             raise ValueError(f"no calibration frame has {system} data")
@@ -272,8 +273,9 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
         section["error"] = f"calibration failed: {type(exc).__name__}: {exc}"
         return section
     dets, t_det = [], 0.0
-    hold = PoseHold(det) if pose_hold else None
-    section["pose_hold"] = {"on": bool(hold and hold.enabled), "hold_m": hold.hold_m if hold else None, "frames_held": 0}
+    hold = PoseHold(det, average_m=pose_average_m) if pose_hold else None
+    section["pose_hold"] = {"on": bool(hold and hold.enabled), "hold_m": hold.hold_m if hold else None, "frames_held": 0,
+                            "average_m": pose_average_m if hold else None}
     judge = hold.detect if hold else (lambda x, s: det.detect(x))
     for f, t in zip(view.frames, truths):
         if t.no_data:
@@ -304,23 +306,55 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
     return section
 
 
+def check_detector_params(detectors, params: dict | None, pose_average_m: float = 0.0) -> dict:
+    """``params`` ({detector: {field: value}}) checked by building each detector with them, before
+    any work: an unknown detector or field, or a wrong value, is a ConfigError naming it."""
+    from .detect import make_detector
+    from .detect.pose_hold import HOLD_M
+
+    params = dict(params or {})
+    for name, p in params.items():
+        if name not in detectors:
+            raise ConfigError("evaluate", "--set", name, f"a detector being evaluated ({', '.join(detectors)})")
+        if not isinstance(p, dict):
+            raise ConfigError("evaluate", f"--set {name}", p, "a mapping of the detector's fields to values")
+    for name in detectors:
+        p = params.get(name) or {}
+        try:
+            make_detector(name, **p)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError("evaluate", f"--set {name}", p, f"values of the fields' types ({type(exc).__name__}: {exc})") from None
+    if not (isinstance(pose_average_m, (int, float)) and not isinstance(pose_average_m, bool) and 0 <= pose_average_m <= HOLD_M):
+        raise ConfigError("evaluate", "--pose-average-m", pose_average_m, f"a path length in metres, 0 (off) to {HOLD_M:g}")
+    return params
+
+
 def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES,
-             allow_incomplete: bool = False, pose_hold: bool = True) -> dict:
+             allow_incomplete: bool = False, pose_hold: bool = True, detector_params: dict | None = None,
+             pose_average_m: float = 0.0) -> dict:
     """Evaluate ``detectors`` on one or more datasets (several: seeds of one config).
-    ``pose_hold``: pose-aware detectors hold the last straight frame's pose through features."""
+    ``pose_hold``: pose-aware detectors hold the last straight frame's pose through features.
+    ``detector_params``: {detector: {field: value}}, over each detector's preset (e.g.
+    ``{"beam-residual": {"footprint_wall": "polished_steel"}}``). ``pose_average_m``: the held pose
+    is also averaged over that much straight path behind each frame (``PoseHold(average_m=)``;
+    0: each frame's own), which the centring score then measures."""
     from .detect import DETECTORS
     from .scoring import repeatability
 
     for name in detectors:
         if name not in DETECTORS or name not in SYSTEM_OF:
             raise ConfigError("evaluate", "--detector", name, f"one of {sorted(SYSTEM_OF)}")
+    detector_params = check_detector_params(detectors, detector_params, pose_average_m)
     views = [DatasetView(d, allow_incomplete) for d in datasets]
     t0 = time.perf_counter()
     runs = []
     for view in views:
         vis = visibility(view)
         cal, skip, desc = calibration_frames(view, vis, calibrate_on, max_calibration_frames)
-        runs.append({name: evaluate_detector(name, view, vis, cal, skip, desc, pose_hold) for name in detectors})
+        runs.append({name: evaluate_detector(name, view, vis, cal, skip, desc, pose_hold, detector_params.get(name), pose_average_m)
+                     for name in detectors})
     report = {
         "schema": 1,
         "datasets": [str(v.path) for v in views],
@@ -375,6 +409,24 @@ def _umask() -> int:
     return m
 
 
+def parse_sets(items) -> dict:
+    """``--set DETECTOR.FIELD=VALUE`` strings -> {detector: {field: value}} (VALUE read as YAML)."""
+    import yaml
+
+    out: dict = {}
+    for item in items:
+        key, eq, text = item.partition("=")
+        name, dot, field = key.strip().partition(".")  # (detector names have no dot)
+        if not (eq and dot and name and field):
+            raise ConfigError("evaluate", "--set", item, "DETECTOR.FIELD=VALUE, e.g. beam-residual.footprint_wall=polished_steel")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError("evaluate", "--set", item, "a VALUE in YAML") from None
+        out.setdefault(name.strip(), {})[field.strip()] = value
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pipescan.evaluate", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", help="dataset folder(s); several: the same config with different seeds")
@@ -385,13 +437,18 @@ def main(argv=None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--allow-incomplete", action="store_true", help="score an interrupted run's frames (warns)")
     ap.add_argument("--no-pose-hold", action="store_true", help="judge every frame on its own (no pose held from straight frames)")
+    ap.add_argument("--set", action="append", default=[], metavar="DETECTOR.FIELD=VALUE",
+                    help="a detector field over its preset (repeatable; VALUE in YAML), e.g. beam-residual.footprint_wall=polished_steel")
+    ap.add_argument("--pose-average-m", type=float, default=0.0, metavar="M",
+                    help="average the held pose over this much straight path behind each frame (0: off)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     dets = args.detector or list(DEFAULT_DETECTORS)
     out = Path(args.out) if args.out else Path(args.datasets[0]) / "report"
     try:
+        params = parse_sets(args.set)
         rep = evaluate(args.datasets, dets, args.calibrate_on, args.max_calibration_frames, args.allow_incomplete,
-                       pose_hold=not args.no_pose_hold)
+                       pose_hold=not args.no_pose_hold, detector_params=params, pose_average_m=args.pose_average_m)
         write_report(rep, out, plots=not args.no_plots)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -12,7 +12,8 @@ A parameter sweep renders a dataset per point and seed, evaluates it with the ch
     seeds: [1, 2, 3]                 # repeats per point (the config's ``seed``); or {count: 3, start: 1}
     detectors: [ring, study-pattern]
     metrics: [accuracy, false_alarms_per_m, diameter_error_mm.mean, events.recall]
-    evaluate: {calibrate_on: null, max_calibration_frames: 10}
+    evaluate: {calibrate_on: null, max_calibration_frames: 10}   # also pose_hold, pose_average_m,
+                                     # detector_params: {beam-residual: {footprint_wall: polished_steel}}
 
 ``mode: minimum-count`` searches, per detector, for the smallest count at which ``metric`` stays
 within ``tolerance`` of the full ring's value (mean over the seeds; a value better than the full
@@ -150,15 +151,27 @@ def load_sweep(path) -> Sweep:
     if not isinstance(metrics, list) or not all(isinstance(m, str) and m for m in metrics):
         raise ConfigError(w, "metrics", metrics, "a list of metric names (dotted paths into a detector's report section)")
     ev = data.get("evaluate") or {}
-    if not isinstance(ev, dict) or set(ev) - {"calibrate_on", "max_calibration_frames", "pose_hold"}:
-        raise ConfigError(w, "evaluate", ev, "a mapping with calibrate_on, max_calibration_frames and/or pose_hold")
+    ev_keys = {"calibrate_on", "max_calibration_frames", "pose_hold", "detector_params", "pose_average_m"}
+    if not isinstance(ev, dict) or set(ev) - ev_keys:
+        raise ConfigError(w, "evaluate", ev, f"a mapping with {', '.join(sorted(ev_keys))}")
     if not isinstance(ev.get("pose_hold", True), bool):
         raise ConfigError(w, "evaluate.pose_hold", ev["pose_hold"], "true or false")
-    from .evaluate import MAX_CALIBRATION_FRAMES
+    from .evaluate import MAX_CALIBRATION_FRAMES, check_detector_params
 
+    try:
+        params = check_detector_params(dets, ev.get("detector_params"), ev.get("pose_average_m", 0.0))
+    except ConfigError as exc:
+        raise ConfigError(w, "evaluate.detector_params / pose_average_m", {k: ev.get(k) for k in ("detector_params", "pose_average_m")},
+                          str(exc)) from None
     # the effective options, so that they (not a default that may change) key the evaluation cache
+    ev_in = ev
     ev = {"calibrate_on": ev.get("calibrate_on"), "max_calibration_frames": ev.get("max_calibration_frames", MAX_CALIBRATION_FRAMES),
           "pose_hold": ev.get("pose_hold", True)}
+    # (only when given: the evaluations cached without them keep their keys)
+    if params:
+        ev["detector_params"] = params
+    if ev_in.get("pose_average_m"):
+        ev["pose_average_m"] = float(ev_in["pose_average_m"])
     sw = Sweep(base_cfg, str(path), mode, axes, tuple(seeds), tuple(dets), tuple(metrics), ev, workers=data.get("workers"))
     if mode == "minimum-count":
         c = data.get("count")
@@ -396,7 +409,8 @@ def run_point(task: dict) -> dict:
         evaluated = False
     else:
         full = evaluate([ds], list(task["detectors"]), task["evaluate"].get("calibrate_on"),
-                        task["evaluate"]["max_calibration_frames"], pose_hold=task["evaluate"].get("pose_hold", True))
+                        task["evaluate"]["max_calibration_frames"], pose_hold=task["evaluate"].get("pose_hold", True),
+                        detector_params=task["evaluate"].get("detector_params"), pose_average_m=task["evaluate"].get("pose_average_m", 0.0))
         rep = {name: {k: v for k, v in sec.items() if k not in ("frames_detail",)} for name, sec in full["detectors"].items()}
         write_json(ep, rep)
         rep = json.loads(ep.read_text())  # the same JSON round trip as a cached one

@@ -89,3 +89,32 @@ def test_evaluate_reports_centring_on_an_off_centre_tilted_run(tmp_path, variant
     assert c["offset_error_mm"]["worst"] < 0.5 and c["tilt_error_deg"]["rms"] < 0.3  # measured 0.29 mm, 0.10 deg
     assert rep["detectors"]["study-quadrant"]["centring"] is None
     assert "## Centring" in (out / "report.md").read_text()
+    # the detector's own options from the command line, and the pose averaged over 0.1 m
+    out2 = tmp_path / "rep2"
+    assert evaluate_main([str(tmp_path / "ds"), "--detector", "beam-residual", "--calibrate-on", "0:3",
+                          "--set", "beam-residual.footprint_wall=mill_scale_steel", "--set", "beam-residual.noise_k=4.5",
+                          "--pose-average-m", "0.1", "--out", str(out2)]) == 0
+    sec = json.loads((out2 / "report.json").read_text())["detectors"]["beam-residual"]
+    assert sec["params"] == {"footprint_wall": "mill_scale_steel", "noise_k": 4.5}
+    assert sec["pose_hold"]["average_m"] == 0.1
+    c2 = sec["centring"]
+    assert c2["frames"] >= 4 and c2["offset_error_mm"]["worst"] < 0.5 and c2["tilt_error_deg"]["rms"] < 0.3
+
+
+@pytest.mark.parametrize("args,field", [
+    (["--set", "beam-residual.footprint_walll=pvc"], "footprint_walll"),
+    (["--set", "beam-residual.footprint_wall=pvc"], "footprint_wall"),
+    (["--set", "beam-residual.tol_mm=abc"], "tol_mm"),
+    (["--set", "nosuch.tol_mm=1"], "nosuch"),
+    (["--set", "tol_mm=1"], "--set"),
+    (["--pose-average-m", "5"], "--pose-average-m"),
+])
+def test_evaluate_refuses_bad_detector_options(tmp_path, capsys, args, field):
+    """Checked before any work: exit 2, the field named, no report written."""
+    ds = tmp_path / "ds"
+    ds.mkdir()
+    (ds / "run.json").write_text(json.dumps({"config": {"network": "straight"}}))
+    out = tmp_path / "rep"
+    assert evaluate_main([str(ds), "--detector", "beam-residual", "--out", str(out), *args]) == 2
+    assert field in capsys.readouterr().err
+    assert not out.exists()
