@@ -219,8 +219,16 @@ def frame_truths(view: DatasetView, vis: dict, system: str, skip: set) -> tuple:
 def calibration_frames(view: DatasetView, vis: dict, spec: str | None, max_frames: int):
     """(frames to calibrate on, indices of this dataset's frames used, description)."""
     if spec and Path(spec).is_dir():
+        # its first straight stretch, as in the evaluated dataset (a frame whose rays reach the
+        # pipe's open end, or a feature, is not a calibration frame)
         other = DatasetView(spec)
-        return other.frames[:max_frames], set(), f"dataset {spec} (first {min(max_frames, len(other.frames))} frames)"
+        ovis = visibility(other)
+        idx = [k for k in range(len(other.frames)) if not any(ovis[s][k] is not None and ovis[s][k]["features"] for s in ("camera", "tof"))]
+        first = [k for j, k in enumerate(idx) if k == j][:max_frames]  # (the frames before the first feature)
+        if not first:
+            raise ConfigError("evaluate", "--calibrate-on", spec, "a dataset that starts in straight pipe (its first frame already sees a feature)")
+        return ([other.frames[k] for k in first], set(),
+                f"dataset {spec} (its first straight stretch: frames {first[0]}..{first[-1]})")
     n = len(view.frames)
     if spec:
         try:
@@ -247,7 +255,7 @@ def _sensor_input(f, system):
 
 
 def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, cal_desc: str, pose_hold: bool = True,
-                      params: dict | None = None, pose_average_m: float = 0.0) -> dict:
+                      params: dict | None = None, pose_average_m: float = 0.0, reference_bore_mm: float | None = None) -> dict:
     from .detect import FeatureTracker, make_detector
     from .detect.pose_hold import PoseHold
     from .scoring import score
@@ -268,7 +276,11 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
         cal_in = [_sensor_input(f, system) for f in cal if has_data(f, system)]
         if not cal_in:
             raise ValueError(f"no calibration frame has {system} data")
-        det.calibrate(cal_in)
+        if reference_bore_mm is not None and takes_reference_bore(det):
+            det.calibrate(cal_in, reference_diameter_mm=reference_bore_mm)
+            section["calibration"]["reference_bore_mm"] = reference_bore_mm
+        else:
+            det.calibrate(cal_in)
     except Exception as exc:  # one detector's failure is reported in its section; the others run
         section["error"] = f"calibration failed: {type(exc).__name__}: {exc}"
         return section
@@ -306,6 +318,13 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
     return section
 
 
+def takes_reference_bore(det) -> bool:
+    """Whether a detector's calibration can use a jig of known bore (``reference_diameter_mm``)."""
+    import inspect
+
+    return "reference_diameter_mm" in inspect.signature(det.calibrate).parameters
+
+
 def check_detector_params(detectors, params: dict | None, pose_average_m: float = 0.0) -> dict:
     """``params`` ({detector: {field: value}}) checked by building each detector with them, before
     any work: an unknown detector or field, or a wrong value, is a ConfigError naming it."""
@@ -333,13 +352,15 @@ def check_detector_params(detectors, params: dict | None, pose_average_m: float 
 
 def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES,
              allow_incomplete: bool = False, pose_hold: bool = True, detector_params: dict | None = None,
-             pose_average_m: float = 0.0) -> dict:
+             pose_average_m: float = 0.0, reference_bore_mm: float | None = None) -> dict:
     """Evaluate ``detectors`` on one or more datasets (several: seeds of one config).
     ``pose_hold``: pose-aware detectors hold the last straight frame's pose through features.
     ``detector_params``: {detector: {field: value}}, over each detector's preset (e.g.
     ``{"beam-residual": {"footprint_wall": "polished_steel"}}``). ``pose_average_m``: the held pose
     is also averaged over that much straight path behind each frame (``PoseHold(average_m=)``;
-    0: each frame's own), which the centring score then measures."""
+    0: each frame's own), which the centring score then measures. ``reference_bore_mm``: the
+    calibration frames are of a jig of this known bore (mm): detectors that can use it
+    (``beam-residual``: absolute per-unit range offsets) calibrate against it."""
     from .detect import DETECTORS
     from .scoring import repeatability
 
@@ -347,14 +368,17 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
         if name not in DETECTORS or name not in SYSTEM_OF:
             raise ConfigError("evaluate", "--detector", name, f"one of {sorted(SYSTEM_OF)}")
     detector_params = check_detector_params(detectors, detector_params, pose_average_m)
+    if reference_bore_mm is not None and not (isinstance(reference_bore_mm, (int, float)) and not isinstance(reference_bore_mm, bool)
+                                              and 0 < reference_bore_mm < 2000):
+        raise ConfigError("evaluate", "--reference-bore-mm", reference_bore_mm, "the calibration jig's bore in mm, 0 < D < 2000")
     views = [DatasetView(d, allow_incomplete) for d in datasets]
     t0 = time.perf_counter()
     runs = []
     for view in views:
         vis = visibility(view)
         cal, skip, desc = calibration_frames(view, vis, calibrate_on, max_calibration_frames)
-        runs.append({name: evaluate_detector(name, view, vis, cal, skip, desc, pose_hold, detector_params.get(name), pose_average_m)
-                     for name in detectors})
+        runs.append({name: evaluate_detector(name, view, vis, cal, skip, desc, pose_hold, detector_params.get(name), pose_average_m,
+                                             reference_bore_mm) for name in detectors})
     report = {
         "schema": 1,
         "datasets": [str(v.path) for v in views],
@@ -441,6 +465,8 @@ def main(argv=None) -> int:
                     help="a detector field over its preset (repeatable; VALUE in YAML), e.g. beam-residual.footprint_wall=polished_steel")
     ap.add_argument("--pose-average-m", type=float, default=0.0, metavar="M",
                     help="average the held pose over this much straight path behind each frame (0: off)")
+    ap.add_argument("--reference-bore-mm", type=float, default=None, metavar="D",
+                    help="the calibration frames are of a jig of this known bore: beam-residual calibrates its units' range offsets against it")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     dets = args.detector or list(DEFAULT_DETECTORS)
@@ -448,7 +474,8 @@ def main(argv=None) -> int:
     try:
         params = parse_sets(args.set)
         rep = evaluate(args.datasets, dets, args.calibrate_on, args.max_calibration_frames, args.allow_incomplete,
-                       pose_hold=not args.no_pose_hold, detector_params=params, pose_average_m=args.pose_average_m)
+                       pose_hold=not args.no_pose_hold, detector_params=params, pose_average_m=args.pose_average_m,
+                       reference_bore_mm=args.reference_bore_mm)
         write_report(rep, out, plots=not args.no_plots)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)

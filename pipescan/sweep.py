@@ -151,7 +151,7 @@ def load_sweep(path) -> Sweep:
     if not isinstance(metrics, list) or not all(isinstance(m, str) and m for m in metrics):
         raise ConfigError(w, "metrics", metrics, "a list of metric names (dotted paths into a detector's report section)")
     ev = data.get("evaluate") or {}
-    ev_keys = {"calibrate_on", "max_calibration_frames", "pose_hold", "detector_params", "pose_average_m"}
+    ev_keys = {"calibrate_on", "max_calibration_frames", "pose_hold", "detector_params", "pose_average_m", "reference_bore_mm"}
     if not isinstance(ev, dict) or set(ev) - ev_keys:
         raise ConfigError(w, "evaluate", ev, f"a mapping with {', '.join(sorted(ev_keys))}")
     if not isinstance(ev.get("pose_hold", True), bool):
@@ -172,6 +172,11 @@ def load_sweep(path) -> Sweep:
         ev["detector_params"] = params
     if ev_in.get("pose_average_m"):
         ev["pose_average_m"] = float(ev_in["pose_average_m"])
+    if ev_in.get("reference_bore_mm") is not None:
+        rb = ev_in["reference_bore_mm"]
+        if not (isinstance(rb, (int, float)) and not isinstance(rb, bool) and 0 < rb < 2000):
+            raise ConfigError(w, "evaluate.reference_bore_mm", rb, "the calibration jig's bore in mm, 0 < D < 2000")
+        ev["reference_bore_mm"] = float(rb)
     sw = Sweep(base_cfg, str(path), mode, axes, tuple(seeds), tuple(dets), tuple(metrics), ev, workers=data.get("workers"))
     if mode == "minimum-count":
         c = data.get("count")
@@ -410,7 +415,8 @@ def run_point(task: dict) -> dict:
     else:
         full = evaluate([ds], list(task["detectors"]), task["evaluate"].get("calibrate_on"),
                         task["evaluate"]["max_calibration_frames"], pose_hold=task["evaluate"].get("pose_hold", True),
-                        detector_params=task["evaluate"].get("detector_params"), pose_average_m=task["evaluate"].get("pose_average_m", 0.0))
+                        detector_params=task["evaluate"].get("detector_params"), pose_average_m=task["evaluate"].get("pose_average_m", 0.0),
+                        reference_bore_mm=task["evaluate"].get("reference_bore_mm"))
         rep = {name: {k: v for k, v in sec.items() if k not in ("frames_detail",)} for name, sec in full["detectors"].items()}
         write_json(ep, rep)
         rep = json.loads(ep.read_text())  # the same JSON round trip as a cached one

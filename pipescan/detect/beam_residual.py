@@ -493,10 +493,12 @@ class BeamResidualDetector(Detector):
                 offset = float(np.median(dt))
         self.config = dataclasses.replace(self._floor, range_offset_mm=offset)
         D, res = [], []
-        for fr in frames:
+        for k, fr in enumerate(frames):
             r = self.analyse(fr)
-            if r["diameter_mm"] is None:
-                raise ConfigError("beam-residual calibrate", "frames", r.get("reason"), "straight-pipe frames with valid returns")
+            if r["diameter_mm"] is None or "residual_mm" not in r:
+                # (a multi-cone frame where a cone saw no wall has a diameter but no residuals)
+                raise ConfigError("beam-residual calibrate", "frames", f"frame {k} of {len(frames)}: {r.get('label')}, {r.get('reason')}",
+                                  "straight-pipe frames with valid returns")
             D.append(r["diameter_mm"])
             res.append(r["residual_mm"])
         floor = dataclasses.replace(self._floor, range_offset_mm=offset)

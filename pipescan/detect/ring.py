@@ -765,8 +765,8 @@ class RingDetector(Detector):
             code = self._codes(m)
             r = analyse(ring.phi, m["range_m"], code, ring.radius_m, ring.alpha, self.config, None,
                         points=m["wall_points"] if self.config.pose_fit else None)
-            if r["diameter_mm"] is None:
-                raise ConfigError("ring calibrate", "frames", r.get("reason"), "straight-pipe frames")
+            if r["diameter_mm"] is None or "residual_mm" not in r:
+                raise ConfigError("ring calibrate", "frames", f"{r.get('label')}, {r.get('reason')}", "straight-pipe frames")
             D.append(r["diameter_mm"])
             res.append(r["residual_mm"])
         # The ring keeps its preset diameter-change threshold: its diameter comes from many dots at once.
