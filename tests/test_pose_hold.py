@@ -129,7 +129,7 @@ def test_evaluate_holds_the_pose_through_a_rendered_tee(tmp_path):
     assert len(tee(held)) >= 2
     assert all(f["label"] == "t_junction" and f["sides"] == ["right"] and f["pose_held"] for f in tee(held))
     assert all(f["label"] == "bend_right" and not f["pose_held"] for f in tee(free))
-    assert held["pose_hold"] == {"on": True, "hold_m": 1.0, "frames_held": len(tee(held))}
+    assert held["pose_hold"] == {"on": True, "hold_m": 1.0, "frames_held": len(tee(held)), "average_m": 0.0}
     assert free["pose_hold"]["on"] is False and held["accuracy"] > free["accuracy"]
 
 
