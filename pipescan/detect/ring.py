@@ -27,7 +27,11 @@ Pipeline (one frame, all vectorized; no Python loop over dots)
    than ``max_offset_px`` off its line (a neighbour's tail), its summed weight is below
    ``min_dot_weight`` (threshold - background) or ``min_rel_weight`` x the median dot's, or its peak
    stands less than ``min_rel_contrast`` x the median dot's above its local background (glow or
-   speckle where the dot itself is hidden, e.g. in a branch mouth). Undistorted with
+   speckle where the dot itself is hidden, e.g. in a branch mouth). On a head with several cone
+   angles (``deblend``), a dot with a dot of another cone within the window plus three spot
+   widths shares each window pixel with it in proportion to their spot models
+   (:func:`pipescan.detect.dots.share_crowded`): the two cones' image circles lie a few px apart at
+   low resolution, and plain windows pull such a pair toward each other. Undistorted with
    ``cv2.undistortPoints`` when ``dist`` is non-zero.
 5. **Circle and ellipse in the image**: RANSAC over well-spread triplets, then Gauss-Newton
    geometric refinement on the inliers; ``cv2.fitEllipseDirect`` on the inliers. These are the
