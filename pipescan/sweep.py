@@ -291,17 +291,19 @@ def default_cache() -> Path:
 
 
 # ---------------------------------------------------------------------------------- one point
+# (materials.py: beam-residual's footprint_wall reads a material's BRDF)
 EVALUATION_CODE = ("detect/*.py", "presets/detect/*.yaml", "evaluate.py", "scoring.py", "visibility.py", "labels.py",
-                   "dataset.py")
+                   "dataset.py", "materials.py")
 RENDER_CODE = ("render.py", "camera/*.py", "tof/*.py", "scene/*.py", "raycast.py", "materials.py", "trajectory.py",
                "ringhead.py", "frames.py", "io.py", "backend.py", "rng.py", "dataset.py", "manifest.py", "schema.py",
                "config.py", "presets/camera/*", "presets/tof/*")
 _CODE_SHA: dict = {}
 
 
-def _code_sha256(key: str, patterns) -> str:
-    """sha256 of the package files matching ``patterns`` (paths and contents; read once per process)."""
-    if key not in _CODE_SHA:
+def _code_sha256(key: str, patterns, fresh: bool = False) -> str:
+    """sha256 of the package files matching ``patterns`` (paths and contents; read once per process,
+    or with ``fresh`` from the files as they are now)."""
+    if fresh or key not in _CODE_SHA:
         import hashlib
 
         root = Path(__file__).resolve().parent
@@ -309,8 +311,23 @@ def _code_sha256(key: str, patterns) -> str:
         for pat in patterns:
             for p in sorted(root.glob(pat)):
                 h.update(str(p.relative_to(root)).encode() + b"\0" + p.read_bytes() + b"\0")
+        if fresh:
+            return h.hexdigest()
         _CODE_SHA[key] = h.hexdigest()
     return _CODE_SHA[key]
+
+
+def code_changed_since_start() -> list:
+    """The code groups (``render``, ``evaluation``) whose files differ on disk from what this process
+    hashed when it started work: a sweep that runs while pipescan is edited would otherwise mix
+    module versions (a worker's detector imported before an edit, its preset read after) under a
+    cache key that names neither."""
+    changed = []
+    if "render-files" in _CODE_SHA and _code_sha256("render-files", RENDER_CODE, fresh=True) != _CODE_SHA["render-files"]:
+        changed.append("render")
+    if "evaluation" in _CODE_SHA and _code_sha256("evaluation", EVALUATION_CODE, fresh=True) != _CODE_SHA["evaluation"]:
+        changed.append("evaluation")
+    return changed
 
 
 def evaluation_code_sha256() -> str:
@@ -378,6 +395,9 @@ def run_point(task: dict) -> dict:
     """
     from .backend import ensure_llvm_path, select_variant
 
+    # the code this worker runs, hashed before it imports any of it (checked again before caching)
+    render_code_sha256()
+    evaluation_code_sha256()
     ensure_llvm_path()  # before Dr.Jit's first import in this worker: never the system LLVM
     threads = task.get("threads")
     if threads:
@@ -418,6 +438,10 @@ def run_point(task: dict) -> dict:
                         detector_params=task["evaluate"].get("detector_params"), pose_average_m=task["evaluate"].get("pose_average_m", 0.0),
                         reference_bore_mm=task["evaluate"].get("reference_bore_mm"))
         rep = {name: {k: v for k, v in sec.items() if k not in ("frames_detail",)} for name, sec in full["detectors"].items()}
+        changed = code_changed_since_start()
+        if changed:
+            raise RuntimeError(f"pipescan's {' and '.join(changed)} code changed on disk while this sweep ran: its "
+                               "evaluations would mix code versions; nothing was cached for this point; rerun the sweep")
         write_json(ep, rep)
         rep = json.loads(ep.read_text())  # the same JSON round trip as a cached one
         evaluated = True

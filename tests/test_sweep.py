@@ -260,3 +260,29 @@ def test_cached_renders_are_keyed_by_the_rendering_code(tmp_path, monkeypatch):
     (copy / "detect" / "ring.py").write_text((copy / "detect" / "ring.py").read_text() + "\n# changed\n")
     monkeypatch.setattr(S, "_CODE_SHA", {})
     assert S.dataset_key(task) == k0 and S.evaluation_key(task) != e0
+
+
+def test_code_edited_during_a_sweep_is_noticed(tmp_path, monkeypatch):
+    """A sweep that runs while pipescan is edited mixes module versions (a worker's detector module
+    imported before an edit, its preset read after: a replication run failed every beam-residual
+    evaluation so, 'footprint_wall is invalid'). Each process hashes the code when it starts work
+    and checks the files again before it caches an evaluation: an edited detector module, detector
+    preset or renderer file is noticed (here in a copy of the package), a faithful copy is not."""
+    import shutil
+
+    pkg = Path(S.__file__).resolve().parent
+    copy = tmp_path / "pipescan"
+    shutil.copytree(pkg, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(S, "__file__", str(copy / "sweep.py"))
+    for edited, group in (("detect/ring.py", "evaluation"), ("presets/detect/beam-residual.yaml", "evaluation"),
+                          ("camera/render.py", "render")):
+        monkeypatch.setattr(S, "_CODE_SHA", {})
+        assert S.code_changed_since_start() == []  # nothing hashed yet: nothing to compare
+        S.render_code_sha256(), S.evaluation_code_sha256()
+        assert S.code_changed_since_start() == []
+        f = copy / edited
+        text = f.read_text()
+        f.write_text(text + "\n# edited\n")
+        assert S.code_changed_since_start() == [group], edited
+        f.write_text(text)
+        assert S.code_changed_since_start() == []
