@@ -277,8 +277,14 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
         if not cal_in:
             raise ValueError(f"no calibration frame has {system} data")
         if reference_bore_mm is not None and takes_reference_bore(det):
-            det.calibrate(cal_in, reference_diameter_mm=reference_bore_mm)
+            # with a known bore every unit's own range offset is measured (real units differ part to
+            # part: VL53L4CD 1.8 mm, whose first harmonic reads as a 0.5 mm offset of a centred robot)
+            import inspect
+
+            unit = {"per_unit": True} if "per_unit" in inspect.signature(det.calibrate).parameters else {}
+            det.calibrate(cal_in, reference_diameter_mm=reference_bore_mm, **unit)
             section["calibration"]["reference_bore_mm"] = reference_bore_mm
+            section["calibration"]["per_unit"] = bool(unit)
         else:
             det.calibrate(cal_in)
     except Exception as exc:  # one detector's failure is reported in its section; the others run
@@ -360,7 +366,7 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
     is also averaged over that much straight path behind each frame (``PoseHold(average_m=)``;
     0: each frame's own), which the centring score then measures. ``reference_bore_mm``: the
     calibration frames are of a jig of this known bore (mm): detectors that can use it
-    (``beam-residual``: absolute per-unit range offsets) calibrate against it."""
+    (``beam-residual``: an absolute range offset per unit, on any head) calibrate against it."""
     from .detect import DETECTORS
     from .scoring import repeatability
 

@@ -124,11 +124,33 @@ def test_evaluate_calibrates_on_a_jig_of_known_bore(tmp_path, variant):
                           "--set", "beam-residual.footprint_wall=polished_steel", "--pose-average-m", "0.2", "--out", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
     br = rep["detectors"]["beam-residual"]
-    assert br["calibration"]["reference_bore_mm"] == 100.0 and br["calibration"]["frames"] == 25
+    assert br["calibration"]["reference_bore_mm"] == 100.0 and br["calibration"]["frames"] == 25 and br["calibration"]["per_unit"]
     assert "reference_bore_mm" not in rep["detectors"]["study-quadrant"]["calibration"]
     c = br["centring"]
     assert c["frames"] == 14
     assert c["offset_error_mm"]["rms"] < 0.15 and c["tilt_error_deg"]["rms"] < 0.12, c
+
+
+@pytest.mark.slow
+def test_a_jig_takes_out_the_units_part_to_part_bias(tmp_path, variant):
+    """VL53L4CD units differ part to part (the preset's bias_sigma_m, 1.8 mm): on the default one-cone
+    head of 64 the biases' first harmonic reads as the centred robot 0.5 mm off (measured 0.55 mm
+    rms; 0.10 mm with bias_sigma_m 0). A jig of known bore measures every unit's own offset:
+    0.10 mm, and the diameter error 0.44 -> 0.04 mm."""
+    cfg = {"network": "straight", "seed": 3, "trajectory": {"start_m": 0.3, "spacing_m": 0.1, "max_frames": 10},
+           "ring_head": {"count": 64, "radius_m": 0.015, "tilt_deg": 30}, "tof": {"preset": "vl53l4cd"}}
+    run(prepare(cfg), tmp_path / "ds", progress=False)
+    run(prepare(dict(cfg, seed=9, trajectory=dict(cfg["trajectory"], max_frames=12))), tmp_path / "jig", progress=False)
+    got = {}
+    for name, extra in (("own", []), ("with_jig", ["--calibrate-on", str(tmp_path / "jig"), "--max-calibration-frames", "12",
+                                             "--reference-bore-mm", "100"])):
+        out = tmp_path / name
+        assert evaluate_main([str(tmp_path / "ds"), "--detector", "beam-residual", "--no-plots", "--out", str(out), *extra]) == 0
+        got[name] = json.loads((out / "report.json").read_text())["detectors"]["beam-residual"]
+    assert got["with_jig"]["calibration"]["per_unit"]
+    own, jig = got["own"]["centring"]["offset_error_mm"]["rms"], got["with_jig"]["centring"]["offset_error_mm"]["rms"]
+    assert own > 0.35 and jig < 0.25, (own, jig)
+    assert abs(got["with_jig"]["diameter_error_mm"]["mean"]) < 0.15 < abs(got["own"]["diameter_error_mm"]["mean"])
 
 
 @pytest.mark.parametrize("args,field", [
