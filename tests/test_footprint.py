@@ -57,6 +57,23 @@ def test_a_centred_ring_has_one_bias_per_cone_and_a_narrow_beam_none():
     assert narrow.trivial and not narrow.bias_m(np.zeros(3), np.array([1.0, 0, 0]), R_PIPE).any()
 
 
+def _noise_free_reading(bsdf, cone_tilts, offset_mm, tilt_deg):
+    """A 32-unit VL53L4CD two-cone ring in a cylinder pipe of ``bsdf``, noise off, one bounce, no
+    quantum or unit bias, the robot at ``offset_mm`` / ``tilt_deg``: (ring, preset, each unit's
+    reading minus its central ray's range (m), the pipe's axis point and direction in the robot frame)."""
+    from pipescan.tof import scenes as S
+
+    sc = S.scene(pipe=S.cylinder_pipe(R_PIPE, bsdf=bsdf))
+    ring = RingHead(count=32, radius_m=0.015, tilt_deg=list(cone_tilts))
+    p = load_preset("vl53l4cd", waveform={"noise": False}, max_bounces=1,
+                    firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0})
+    T = _pose(tuple(v * 1e-3 for v in offset_mm), tilt_deg)
+    tab = ToFSimulator(sc, ring, p)(T, 0).table
+    assert (tab["status"] == "valid").all()
+    c, a = _pipe_in_robot(T)
+    return ring, p, tab["range_m"] - tab["true_range_m"], c, a
+
+
 @pytest.mark.parametrize("offset_mm,tilt_deg", [((0.0, 0.0), (0.0, 0.0)), ((3.0, -2.0), (0.0, 0.0)),
                                                  ((0.0, 0.0), (1.5, -1.0)), ((-3.5, 3.5), (1.4, 1.4))])
 def test_model_equals_the_simulators_noise_free_reading(variant, offset_mm, tilt_deg):
@@ -67,15 +84,7 @@ def test_model_equals_the_simulators_noise_free_reading(variant, offset_mm, tilt
     wide, the footprint's spread a few cm: its peak is the weighted mean to first order)."""
     from pipescan.tof import scenes as S
 
-    sc = S.scene(pipe=S.cylinder_pipe(R_PIPE, bsdf=S.diffuse(0.5)))
-    ring = RingHead(count=32, radius_m=0.015, tilt_deg=[30.0, 45.0])
-    p = load_preset("vl53l4cd", waveform={"noise": False}, max_bounces=1,
-                    firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0})
-    T = _pose(tuple(v * 1e-3 for v in offset_mm), tilt_deg)
-    tab = ToFSimulator(sc, ring, p)(T, 0).table
-    assert (tab["status"] == "valid").all()
-    measured = tab["range_m"] - tab["true_range_m"]
-    c, a = _pipe_in_robot(T)
+    ring, p, measured, c, a = _noise_free_reading(S.diffuse(0.5), (30.0, 45.0), offset_mm, tilt_deg)
     model = FootprintModel(ring, p.beam).bias_m(c, a, R_PIPE)
     err = (measured - model) * 1e3
     # measured here: 0.015-0.018 mm rms, 0.037 mm at most, against a change of 0.13-0.25 mm rms
@@ -169,17 +178,8 @@ def test_a_glossy_wall_model_equals_the_simulators_noise_free_reading(variant, o
     model is off by 0.5-2.6 mm, and by up to 0.6 mm sd around the ring on the grazing (20 deg) cone."""
     from pipescan.detect.footprint import model_for
     from pipescan.materials import load_material
-    from pipescan.tof import scenes as S
 
-    sc = S.scene(pipe=S.cylinder_pipe(R_PIPE, bsdf=load_material("polished_steel").bsdf("mono", 940.0)))
-    ring = RingHead(count=32, radius_m=0.015, tilt_deg=[20.0, 60.0])
-    p = load_preset("vl53l4cd", waveform={"noise": False}, max_bounces=1,
-                    firmware={"bias_sigma_m": 0.0, "range_resolution_m": 0.0})
-    T = _pose(tuple(v * 1e-3 for v in offset_mm), tilt_deg)
-    tab = ToFSimulator(sc, ring, p)(T, 0).table
-    assert (tab["status"] == "valid").all()
-    measured = tab["range_m"] - tab["true_range_m"]
-    c, a = _pipe_in_robot(T)
+    ring, p, measured, c, a = _noise_free_reading(load_material("polished_steel").bsdf("mono", 940.0), (20.0, 60.0), offset_mm, tilt_deg)
     glossy = model_for(ring, p.as_dict(), "polished_steel")
     lam = model_for(ring, p.as_dict())
     assert glossy.wall is not None and glossy.peak is not None and lam.wall is None and lam.peak is None
