@@ -216,15 +216,23 @@ def frame_truths(view: DatasetView, vis: dict, system: str, skip: set) -> tuple:
     return truths, infos
 
 
+def first_straight_stretch(view: DatasetView, vis: dict) -> list:
+    """Indices of the frames before any sensor's ray reaches a feature (the pipe's open end included)."""
+    idx = []
+    for k in range(len(view.frames)):
+        if any(vis[s][k] is not None and vis[s][k]["features"] for s in ("camera", "tof")):
+            break
+        idx.append(k)
+    return idx
+
+
 def calibration_frames(view: DatasetView, vis: dict, spec: str | None, max_frames: int):
     """(frames to calibrate on, indices of this dataset's frames used, description)."""
     if spec and Path(spec).is_dir():
         # its first straight stretch, as in the evaluated dataset (a frame whose rays reach the
         # pipe's open end, or a feature, is not a calibration frame)
         other = DatasetView(spec)
-        ovis = visibility(other)
-        idx = [k for k in range(len(other.frames)) if not any(ovis[s][k] is not None and ovis[s][k]["features"] for s in ("camera", "tof"))]
-        first = [k for j, k in enumerate(idx) if k == j][:max_frames]  # (the frames before the first feature)
+        first = first_straight_stretch(other, visibility(other))[:max_frames]
         if not first:
             raise ConfigError("evaluate", "--calibrate-on", spec, "a dataset that starts in straight pipe (its first frame already sees a feature)")
         return ([other.frames[k] for k in first], set(),
@@ -239,12 +247,7 @@ def calibration_frames(view: DatasetView, vis: dict, spec: str | None, max_frame
         if not idx:
             raise ConfigError("evaluate", "--calibrate-on", spec, f"a non-empty range of the {n} frames")
         return [view.frames[i] for i in idx], set(idx), f"frames {spec}"
-    idx = []
-    for k in range(n):
-        if any(vis[s][k] is not None and vis[s][k]["features"] for s in ("camera", "tof")):
-            break
-        idx.append(k)
-    idx = idx[:max_frames]
+    idx = first_straight_stretch(view, vis)[:max_frames]
     return [view.frames[i] for i in idx], set(idx), f"the first straight stretch: frames {idx[0]}..{idx[-1]}" if idx else "none (no straight stretch before the first feature)"
 
 
@@ -276,17 +279,10 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
         cal_in = [_sensor_input(f, system) for f in cal if has_data(f, system)]
         if not cal_in:
             raise ValueError(f"no calibration frame has {system} data")
-        if reference_bore_mm is not None and takes_reference_bore(det):
-            # with a known bore every unit's own range offset is measured (real units differ part to
-            # part: VL53L4CD 1.8 mm, whose first harmonic reads as a 0.5 mm offset of a centred robot)
-            import inspect
-
-            unit = {"per_unit": True} if "per_unit" in inspect.signature(det.calibrate).parameters else {}
-            det.calibrate(cal_in, reference_diameter_mm=reference_bore_mm, **unit)
-            section["calibration"]["reference_bore_mm"] = reference_bore_mm
-            section["calibration"]["per_unit"] = bool(unit)
-        else:
-            det.calibrate(cal_in)
+        jig = jig_calibration(det, reference_bore_mm)
+        det.calibrate(cal_in, **jig)
+        if jig:
+            section["calibration"].update(reference_bore_mm=reference_bore_mm, per_unit=bool(jig.get("per_unit")))
     except Exception as exc:  # one detector's failure is reported in its section; the others run
         section["error"] = f"calibration failed: {type(exc).__name__}: {exc}"
         return section
@@ -324,14 +320,23 @@ def evaluate_detector(name: str, view: DatasetView, vis: dict, cal, skip: set, c
     return section
 
 
-def takes_reference_bore(det) -> bool:
-    """Whether a detector's calibration can use a jig of known bore (``reference_diameter_mm``)."""
+def jig_calibration(det, reference_bore_mm: float | None) -> dict:
+    """The keyword arguments of ``det.calibrate`` for a jig of known bore: none where there is no
+    bore or the detector cannot use one. With a bore every unit's own range offset is measured
+    (``per_unit``): real units differ part to part (VL53L4CD 1.8 mm), and on one cone their first
+    harmonic reads as a centred robot 0.5 mm off."""
     import inspect
 
-    return "reference_diameter_mm" in inspect.signature(det.calibrate).parameters
+    if reference_bore_mm is None:
+        return {}
+    takes = inspect.signature(det.calibrate).parameters
+    if "reference_diameter_mm" not in takes:
+        return {}
+    return {"reference_diameter_mm": reference_bore_mm, **({"per_unit": True} if "per_unit" in takes else {})}
 
 
-def check_detector_params(detectors, params: dict | None, pose_average_m: float = 0.0) -> dict:
+def check_detector_params(detectors, params: dict | None, pose_average_m: float = 0.0,
+                          reference_bore_mm: float | None = None) -> dict:
     """``params`` ({detector: {field: value}}) checked by building each detector with them, before
     any work: an unknown detector or field, or a wrong value, is a ConfigError naming it."""
     from .detect import make_detector
@@ -353,6 +358,9 @@ def check_detector_params(detectors, params: dict | None, pose_average_m: float 
             raise ConfigError("evaluate", f"--set {name}", p, f"values of the fields' types ({type(exc).__name__}: {exc})") from None
     if not (isinstance(pose_average_m, (int, float)) and not isinstance(pose_average_m, bool) and 0 <= pose_average_m <= HOLD_M):
         raise ConfigError("evaluate", "--pose-average-m", pose_average_m, f"a path length in metres, 0 (off) to {HOLD_M:g}")
+    if reference_bore_mm is not None and not (isinstance(reference_bore_mm, (int, float)) and not isinstance(reference_bore_mm, bool)
+                                              and 0 < reference_bore_mm < 2000):
+        raise ConfigError("evaluate", "--reference-bore-mm", reference_bore_mm, "the calibration jig's bore in mm, 0 < D < 2000")
     return params
 
 
@@ -373,10 +381,7 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
     for name in detectors:
         if name not in DETECTORS or name not in SYSTEM_OF:
             raise ConfigError("evaluate", "--detector", name, f"one of {sorted(SYSTEM_OF)}")
-    detector_params = check_detector_params(detectors, detector_params, pose_average_m)
-    if reference_bore_mm is not None and not (isinstance(reference_bore_mm, (int, float)) and not isinstance(reference_bore_mm, bool)
-                                              and 0 < reference_bore_mm < 2000):
-        raise ConfigError("evaluate", "--reference-bore-mm", reference_bore_mm, "the calibration jig's bore in mm, 0 < D < 2000")
+    detector_params = check_detector_params(detectors, detector_params, pose_average_m, reference_bore_mm)
     views = [DatasetView(d, allow_incomplete) for d in datasets]
     t0 = time.perf_counter()
     runs = []

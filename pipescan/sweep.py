@@ -159,10 +159,10 @@ def load_sweep(path) -> Sweep:
     from .evaluate import MAX_CALIBRATION_FRAMES, check_detector_params
 
     try:
-        params = check_detector_params(dets, ev.get("detector_params"), ev.get("pose_average_m", 0.0))
+        params = check_detector_params(dets, ev.get("detector_params"), ev.get("pose_average_m", 0.0), ev.get("reference_bore_mm"))
     except ConfigError as exc:
-        raise ConfigError(w, "evaluate.detector_params / pose_average_m", {k: ev.get(k) for k in ("detector_params", "pose_average_m")},
-                          str(exc)) from None
+        keys = ("detector_params", "pose_average_m", "reference_bore_mm")
+        raise ConfigError(w, "evaluate." + " / ".join(keys), {k: ev.get(k) for k in keys}, str(exc)) from None
     # the effective options, so that they (not a default that may change) key the evaluation cache
     ev_in = ev
     ev = {"calibrate_on": ev.get("calibrate_on"), "max_calibration_frames": ev.get("max_calibration_frames", MAX_CALIBRATION_FRAMES),
@@ -173,10 +173,7 @@ def load_sweep(path) -> Sweep:
     if ev_in.get("pose_average_m"):
         ev["pose_average_m"] = float(ev_in["pose_average_m"])
     if ev_in.get("reference_bore_mm") is not None:
-        rb = ev_in["reference_bore_mm"]
-        if not (isinstance(rb, (int, float)) and not isinstance(rb, bool) and 0 < rb < 2000):
-            raise ConfigError(w, "evaluate.reference_bore_mm", rb, "the calibration jig's bore in mm, 0 < D < 2000")
-        ev["reference_bore_mm"] = float(rb)
+        ev["reference_bore_mm"] = float(ev_in["reference_bore_mm"])
     sw = Sweep(base_cfg, str(path), mode, axes, tuple(seeds), tuple(dets), tuple(metrics), ev, workers=data.get("workers"))
     if mode == "minimum-count":
         c = data.get("count")

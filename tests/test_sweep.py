@@ -224,6 +224,7 @@ def test_local_and_ray_backends_give_the_same_table(grid_run):
     ({"base": "base.yaml", "axes": {"ring_head.count": [16]}, "detectors": ["beam-residual"],
       "evaluate": {"detector_params": {"beam-residual": {"footprint_walll": "pvc"}}}}, "footprint_walll"),
     ({"base": "base.yaml", "axes": {"ring_head.count": [16]}, "evaluate": {"pose_average_m": 7}}, "pose_average_m"),
+    ({"base": "base.yaml", "axes": {"ring_head.count": [16]}, "evaluate": {"reference_bore_mm": -1}}, "reference_bore_mm"),
 ])
 def test_bad_sweep_files_exit_2_before_rendering(tmp_path, capsys, doc, field):
     write(tmp_path, "base.yaml", BASE)
