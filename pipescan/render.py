@@ -179,6 +179,28 @@ class RunSetup:
     backend: tuple = (None, "rgb")
 
 
+def _glow_cache(r: dict) -> None:
+    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache): only with the split
+    estimator, where ``auto`` (its default) is one cache point every 1/20 of the image's width."""
+    from .camera.glow_cache import DEFAULT_PATHS
+
+    split = r.get("estimator", "ptracer") == "split"
+    px = r.get("glow_cache_px", "auto" if split else 0)
+    if not split and (px not in (0, "auto") or "glow_cache_paths" in r):
+        raise ConfigError("render", "glow_cache_px" if px not in (0, "auto") else "glow_cache_paths",
+                          px if px not in (0, "auto") else r["glow_cache_paths"], "set only with render.estimator: split")
+    if split:
+        if px != "auto" and (isinstance(px, bool) or not isinstance(px, int) or px < 0):
+            raise ConfigError("render", "glow_cache_px", px, "'auto', 0 (no cache) or the pixels between cache points (an integer >= 1)")
+        paths = r.get("glow_cache_paths", DEFAULT_PATHS)
+        m = int(round(paths ** 0.5)) if isinstance(paths, int) and not isinstance(paths, bool) and paths > 0 else 0
+        if m < 1 or m * m != paths:
+            raise ConfigError("render", "glow_cache_paths", paths, "a perfect square >= 1 (directions per cache point)")
+        r["glow_cache_px"], r["glow_cache_paths"] = px, paths
+    else:
+        r.pop("glow_cache_px", None)
+
+
 def _int(where, field, v, lo):
     if isinstance(v, bool) or not isinstance(v, int) or v < lo:
         raise ConfigError(where, field, v, f"an integer >= {lo}")
@@ -259,7 +281,7 @@ def prepare(cfg: dict) -> RunSetup:
         from .camera.sensor import load_sensor_preset
 
         r = {"spp": DEFAULT_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
-        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator"})
+        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths"})
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         if r.get("estimator", "ptracer") not in ESTIMATORS:
@@ -268,6 +290,7 @@ def prepare(cfg: dict) -> RunSetup:
         _cap("render", "spp", r["spp"], "max_spp", lim)
         if isinstance(r["max_depth"], bool) or not isinstance(r["max_depth"], int) or not (r["max_depth"] == -1 or r["max_depth"] >= 2):
             raise ConfigError("render", "max_depth", r["max_depth"], "-1 (unbounded) or an integer >= 2")
+        _glow_cache(r)
         setup.render = r
         from .camera.sensor import SensorConfig
 

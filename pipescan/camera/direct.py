@@ -80,11 +80,14 @@ class SplitEstimator:
         Beams gathered at each camera vertex after the first (systematic sample).
     min_dist_m : float
         The clamp of ``r`` in the gather, m (the only bias).
+    glow_cache_px, glow_cache_paths : int
+        The glow cache's spacing (pixels; 0 = none; ``"auto"``: 1/20 of the width) and directions per
+        cache point (:mod:`.glow_cache`).
     """
 
     def __init__(self, renderer, subrays: int = DEFAULT_SUBRAYS, gather: bool = True, gather_spp: int = 1,
                  camera_depth: int | None = None, deep_vpls: int = DEFAULT_DEEP_VPLS,
-                 min_dist_m: float = DEFAULT_MIN_DIST_M):
+                 min_dist_m: float = DEFAULT_MIN_DIST_M, glow_cache_px: int = 0, glow_cache_paths: int | None = None):
         import drjit as dr
         import mitsuba as mi
 
@@ -121,6 +124,14 @@ class SplitEstimator:
         self.size = tuple(int(v) for v in self.film.crop_size())
         self.stats: dict = {}
         self.keep_vertices = None
+        self.glow_cache = None
+        if glow_cache_px and self.gather_on:
+            from .glow_cache import AUTO_POINTS_ACROSS, DEFAULT_PATHS, GlowCache
+
+            if isinstance(glow_cache_px, str) and glow_cache_px == "auto":
+                glow_cache_px = max(1, int(round(self.size[0] / AUTO_POINTS_ACROSS)))
+            cache = GlowCache(self, glow_cache_px, DEFAULT_PATHS if glow_cache_paths is None else glow_cache_paths)
+            self.glow_cache = cache if cache.diffuse_lobes else None  # no diffuse lobe: nothing to cache
 
     # --- depth 2 ------------------------------------------------------------------------------
     def _subrays(self, seed: int):
@@ -199,7 +210,11 @@ class SplitEstimator:
 
         A camera path (BSDF sampling, no Russian roulette) of ``split_depth - 2`` vertices; at its
         first vertex every beam is gathered (depth 3), at later ones ``deep_vpls`` beams by
-        systematic sampling (each with probability ``M / K``, weight ``K / M``): unbiased."""
+        systematic sampling (each with probability ``M / K``, weight ``K / M``): unbiased.
+
+        With a glow cache (:mod:`.glow_cache`) the light that reaches the first vertex's diffuse
+        lobe after a bounce (depths >= 4) is read from the cache instead; the path then samples
+        only the other lobes (glossy, specular)."""
         mi, dr = self.mi, self.dr
         scene, sensor = self.r.scene, self.sensor
         W, H = self.size
@@ -208,27 +223,89 @@ class SplitEstimator:
         spp = self.gather_spp
         n = W * H * spp
         idx = np.arange(n) // spp
-        f32 = lambda a: _f32(mi, a)
-        rnd = lambda: f32(rng.random(n))
         px = ((idx % W) + rng.random(n)) / W
         py = ((idx // W) + rng.random(n)) / H
-        ray, w_ray = sensor.sample_ray(mi.Float(0.0), rnd(), mi.Point2f(f32(px), f32(py)), mi.Point2f(rnd(), rnd()))
-        si = scene.ray_intersect(ray)
-        active = si.is_valid()
-        beta = mi.Spectrum(w_ray)
+        wav, ap_x, ap_y = rng.random(n), rng.random(n), rng.random(n)
+        si, ray, beta, active = self._primary(px, py, wav, ap_x, ap_y)
         acc = dr.zeros(mi.Spectrum, n)
+        cache = self.glow_cache if self.split_depth >= 4 else None
+        if cache is None:
+            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K)
+            return self._image(acc, H, W, spp)
+        acc = self._walk(vp, si, ray, beta, active, 1, rng, acc, first_M=self.K)  # depth 3
+        if cache.other_lobes:  # glossy and specular lobes of the first vertex: the path goes on
+            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=cache.ctx_other)
+        img = self._image(acc, H, W, spp)
+        fd = beta * cache.diffuse_f(si, active)  # the first vertex's diffuse lobe toward the camera
+        dr.eval(fd)
+        lanes = self._lanes(fd)
+        glow, need = cache.estimate(self, vp, seed).lookup(self._lanes_p(si), self._lanes_n(si), px * W, py * H,
+                                                            np.array(active, bool))
+        fill = lanes * glow
+        if need.any():  # no cache point agrees (a silhouette, a far wall seen edge on): the pixel is one of its own
+            k = np.flatnonzero(need)
+            _p, _n, _ok, own = cache.glow_at(self, vp, seed, px[k], py[k], cache.fallback_paths)
+            fill[k] = lanes[k] * own
+        cache.stats["fallback_pixels"] = int(need.sum())
+        ch = img.shape[-1]
+        return img + fill[:, :ch].reshape(H, W, spp, ch).mean(axis=2)
+
+    def _primary(self, px, py, wav, ap_x, ap_y):
+        """Camera rays through film positions ``(px, py)`` (fractions) and their first hits."""
+        mi = self.mi
+        f32 = lambda a: _f32(mi, a)
+        ray, w_ray = self.sensor.sample_ray(mi.Float(0.0), f32(wav), mi.Point2f(f32(px), f32(py)), mi.Point2f(f32(ap_x), f32(ap_y)))
+        si = self.r.scene.ray_intersect(ray)
+        return si, ray, mi.Spectrum(w_ray), si.is_valid()
+
+    def _lanes(self, spec) -> np.ndarray:
+        """A ``mi.Spectrum`` per lane as numpy ``(n, 3)`` (mono: the one channel, then zeros)."""
+        if self.r.mode == "mono":
+            a = np.array(spec[0], np.float64)
+            return np.stack([a, np.zeros_like(a), np.zeros_like(a)], axis=-1)
+        return np.stack([np.array(spec[c], np.float64) for c in range(3)], axis=-1)
+
+    @staticmethod
+    def _lanes_p(si) -> np.ndarray:
+        return np.stack([np.array(si.p[c], np.float64) for c in range(3)], axis=-1)
+
+    @staticmethod
+    def _lanes_n(si) -> np.ndarray:
+        return np.stack([np.array(si.n[c], np.float64) for c in range(3)], axis=-1)
+
+    def _image(self, acc, H, W, spp) -> np.ndarray:
+        self.dr.eval(acc)  # one kernel for all channels
+        ch = 1 if self.r.mode == "mono" else 3
+        out = np.stack([np.array(acc[c] if ch == 3 else acc[0], np.float64) for c in range(ch)], axis=-1)
+        return out.reshape(H, W, spp, ch).mean(axis=2)
+
+    def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None):
+        """Walk a camera-side path of ``vertices`` vertices from ``si`` (the hit of ``ray``), gathering the lit spots.
+
+        At the first vertex ``first_M`` beams are gathered (0: none) and the next direction is
+        sampled with ``first_ctx`` (default: every lobe); at later vertices ``deep_vpls`` beams,
+        every lobe. ``beta``: the path's throughput so far. Returns ``acc`` plus the light gathered."""
+        mi, dr = self.mi, self.dr
+        scene = self.r.scene
+        n = dr.width(active)
+        f32 = lambda a: _f32(mi, a)
+        rnd = lambda: f32(rng.random(n))
         ctx_r = mi.BSDFContext(mi.TransportMode.Radiance)
-        for vertex in range(self.split_depth - 2):
+        beta, active = type(beta)(beta), mi.Bool(active)  # copies: the caller's are reused
+        for vertex in range(vertices):
             bsdf_x = si.bsdf(ray)
-            M = self.K if vertex == 0 else min(self.deep_vpls, self.K)
-            sub = _u32(mi, np.minimum((rng.random(n) * self.S).astype(np.uint32), self.S - 1))
-            c = beta * self._nee(vp, si, bsdf_x, active, M, rnd(), sub)
-            if self.keep_vertices is not None:  # diagnostics: each vertex's image
-                self.keep_vertices.append(np.array(c[0], np.float64).reshape(H, W, spp).mean(axis=2))
-            acc += c
-            if vertex == self.split_depth - 3:
+            M = first_M if vertex == 0 else min(self.deep_vpls, self.K)
+            if M > 0:
+                sub = _u32(mi, np.minimum((rng.random(n) * self.S).astype(np.uint32), self.S - 1))
+                c = beta * self._nee(vp, si, bsdf_x, active, M, rnd(), sub)
+                if self.keep_vertices is not None:  # diagnostics: each vertex's image
+                    self.keep_vertices.append(np.array(c[0], np.float64).reshape(self.size[1], self.size[0], -1).mean(axis=2)
+                                              if n == self.size[0] * self.size[1] * self.gather_spp else np.array(c[0], np.float64))
+                acc += c
+            if vertex == vertices - 1:
                 break
-            bs, bw = bsdf_x.sample(ctx_r, si, rnd(), mi.Point2f(rnd(), rnd()), active)
+            ctx = first_ctx if (vertex == 0 and first_ctx is not None) else ctx_r
+            bs, bw = bsdf_x.sample(ctx, si, rnd(), mi.Point2f(rnd(), rnd()), active)
             wo = si.to_world(bs.wo)
             # no light leaks through one-sided walls (geometric against shading side)
             active &= (dr.dot(si.n, wo) * mi.Frame3f.cos_theta(bs.wo) > 0) & dr.any(bw != 0)
@@ -236,10 +313,7 @@ class SplitEstimator:
             ray = si.spawn_ray(wo)
             si = scene.ray_intersect(ray, active)
             active &= si.is_valid()
-        dr.eval(acc)  # one kernel for all channels
-        ch = 1 if self.r.mode == "mono" else 3
-        out = np.stack([np.array(acc[c] if ch == 3 else acc[0], np.float64) for c in range(ch)], axis=-1)
-        return out.reshape(H, W, spp, ch).mean(axis=2)
+        return acc
 
     def _nee(self, vp, si, bsdf_x, hit, M, xi, sub):
         r2_min = self.min_dist_m ** 2
@@ -297,4 +371,6 @@ class SplitEstimator:
             img = img + (full - low)
         t3 = time.perf_counter()
         self.stats = {"direct": t1 - t0, "gather": t2 - t1, "residual": t3 - t2}
+        if self.glow_cache is not None:
+            self.stats["glow_cache"] = dict(self.glow_cache.stats)
         return img.astype(np.float32)
