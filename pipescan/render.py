@@ -180,8 +180,10 @@ class RunSetup:
 
 
 def _glow_cache(r: dict) -> None:
-    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache): only with the split
-    estimator, where ``auto`` (its default) is one cache point every 1/20 of the image's width."""
+    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache) and ``ghost_spots``
+    (pipescan.camera.direct): only with the split estimator, where ``glow_cache_px: auto`` (its
+    default) is one cache point every 1/20 of the image's width."""
+    from .camera.direct import DEFAULT_GHOST_SPOTS
     from .camera.glow_cache import DEFAULT_PATHS
 
     split = r.get("estimator", "ptracer") == "split"
@@ -197,7 +199,13 @@ def _glow_cache(r: dict) -> None:
         if m < 1 or m * m != paths:
             raise ConfigError("render", "glow_cache_paths", paths, "a perfect square >= 1 (directions per cache point)")
         r["glow_cache_px"], r["glow_cache_paths"] = px, paths
+        g = r.get("ghost_spots", DEFAULT_GHOST_SPOTS)
+        if isinstance(g, bool) or not isinstance(g, int) or g < 0:
+            raise ConfigError("render", "ghost_spots", g, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
+        r["ghost_spots"] = g
     else:
+        if "ghost_spots" in r:
+            raise ConfigError("render", "ghost_spots", r["ghost_spots"], "set only with render.estimator: split")
         r.pop("glow_cache_px", None)
 
 
@@ -281,7 +289,7 @@ def prepare(cfg: dict) -> RunSetup:
         from .camera.sensor import load_sensor_preset
 
         r = {"spp": DEFAULT_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
-        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths"})
+        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots"})
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         if r.get("estimator", "ptracer") not in ESTIMATORS:

@@ -443,6 +443,38 @@ CATALOGUE: list[Bug] = [
         "            cos_o = np.clip(np.einsum(\"ijk,ijk->ij\", inward, v), 0.0, None)\n",
         ("tests/test_robustness_matrix.py::test_matrix_rendered_polished_tof_glossy_footprint",),
     ),
+    Bug(
+        "glow-cache-cosine-weight",
+        "glow cache: the cosine sampling's pdf (cos / pi) left out of the cache's weight",
+        "pipescan/camera/glow_cache.py",
+        "        beta = ratio * (math.pi / P)  # cosine sampling: pdf cos / pi\n",
+        "        beta = ratio * (1.0 / P)  # cosine sampling: pdf cos / pi\n",
+        ("tests/test_glow_cache.py::test_cache_keeps_the_mean",),
+    ),
+    Bug(
+        "glow-cache-other-surface",
+        "glow cache: a cache point on another surface (behind, turned) interpolated into a pixel",
+        "pipescan/camera/glow_cache.py",
+        "            w = np.where(ok, w, 0.0)\n",
+        "            w = np.where(valid & self.valid[k], w, 0.0)\n",
+        ("tests/test_glow_cache.py::test_lookup_refuses_a_cache_point_on_another_surface",),
+    ),
+    Bug(
+        "glow-cache-diffuse-twice",
+        "glow cache: the first vertex's path samples every lobe, so its diffuse glow counts twice",
+        "pipescan/camera/direct.py",
+        "first_M=0, first_ctx=cache.ctx_other,\n",
+        "first_M=0, first_ctx=None,\n",
+        ("tests/test_glow_cache.py::test_cache_keeps_the_mean",),
+    ),
+    Bug(
+        "ghost-mis-weight",
+        "ghost spots: the ghost's path counted at full weight as well as the camera's (no MIS weight)",
+        "pipescan/camera/direct.py",
+        "                c *= p_ghost / dr.maximum(p_cam + p_ghost, 1e-30)\n",
+        "                c *= 1.0\n",
+        ("tests/test_ghost_spots.py::test_ghosts_keep_the_mean",),
+    ),
 ]
 
 NOT_APPLICABLE: list[NotApplicable] = [

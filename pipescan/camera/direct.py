@@ -49,6 +49,8 @@ from . import lasers as L
 DEFAULT_SUBRAYS = 4096  # 64 x 64: at 640 x 480 a dot straddling a pixel edge splits by sub-ray count (16: dots 4.2x the sensor noise, 1024: 0.23, 4096: 0.09)
 DEFAULT_DEEP_VPLS = 8
 DEFAULT_MIN_DIST_M = 1e-3  # VPL clamp: see docs/camera.md (bias measured <= 0.2 % of the dots' gather flux at 3 mm)
+DEFAULT_GHOST_SPOTS = 16  # ghost spots sampled a beam, a pool each pixel draws one from (render.ghost_spots)
+DEFAULT_GHOST_MIN_M = 10e-3  # ghost spots nearer their own spot are left to the camera paths (both strategies then meet a 1/r^2)
 CAMERA_DEPTH_UNBOUNDED = 8  # camera-side paths for max_depth -1; ptracer keeps the longer ones
 
 
@@ -87,7 +89,8 @@ class SplitEstimator:
 
     def __init__(self, renderer, subrays: int = DEFAULT_SUBRAYS, gather: bool = True, gather_spp: int = 1,
                  camera_depth: int | None = None, deep_vpls: int = DEFAULT_DEEP_VPLS,
-                 min_dist_m: float = DEFAULT_MIN_DIST_M, glow_cache_px: int = 0, glow_cache_paths: int | None = None):
+                 min_dist_m: float = DEFAULT_MIN_DIST_M, glow_cache_px: int = 0, glow_cache_paths: int | None = None,
+                 ghosts: int = 0):
         import drjit as dr
         import mitsuba as mi
 
@@ -124,6 +127,10 @@ class SplitEstimator:
         self.size = tuple(int(v) for v in self.film.crop_size())
         self.stats: dict = {}
         self.keep_vertices = None
+        if isinstance(ghosts, bool) or not isinstance(ghosts, (int, np.integer)) or ghosts < 0:
+            raise ConfigError(w, "ghosts", ghosts, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
+        self.ghosts = int(ghosts)
+        self.ghost_min_m = DEFAULT_GHOST_MIN_M
         self.glow_cache = None
         if glow_cache_px and self.gather_on:
             from .glow_cache import AUTO_POINTS_ACROSS, DEFAULT_PATHS, GlowCache
@@ -229,12 +236,14 @@ class SplitEstimator:
         si, ray, beta, active = self._primary(px, py, wav, ap_x, ap_y)
         acc = dr.zeros(mi.Spectrum, n)
         cache = self.glow_cache if self.split_depth >= 4 else None
+        gp = self._ghosts(vp, seed) if self.ghosts and self.split_depth >= 4 else None
         if cache is None:
-            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K)
+            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K, gp=gp)
             return self._image(acc, H, W, spp)
         acc = self._walk(vp, si, ray, beta, active, 1, rng, acc, first_M=self.K)  # depth 3
         if cache.other_lobes:  # glossy and specular lobes of the first vertex: the path goes on
-            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=cache.ctx_other)
+            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=cache.ctx_other,
+                             gp=gp)
         img = self._image(acc, H, W, spp)
         fd = beta * cache.diffuse_f(si, active)  # the first vertex's diffuse lobe toward the camera
         dr.eval(fd)
@@ -279,12 +288,18 @@ class SplitEstimator:
         out = np.stack([np.array(acc[c] if ch == 3 else acc[0], np.float64) for c in range(ch)], axis=-1)
         return out.reshape(H, W, spp, ch).mean(axis=2)
 
-    def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None):
+    def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None, gp=None, first_ghost_M=None):
         """Walk a camera-side path of ``vertices`` vertices from ``si`` (the hit of ``ray``), gathering the lit spots.
 
         At the first vertex ``first_M`` beams are gathered (0: none) and the next direction is
         sampled with ``first_ctx`` (default: every lobe); at later vertices ``deep_vpls`` beams,
-        every lobe. ``beta``: the path's throughput so far. Returns ``acc`` plus the light gathered."""
+        every lobe. ``beta``: the path's throughput so far. Returns ``acc`` plus the light gathered.
+
+        With ghost spots ``gp`` (:meth:`_ghosts`) each vertex but the last also gathers them
+        (``first_ghost_M`` beams at the first, ``deep_vpls`` later): the path vertex -> ghost ->
+        lit spot, which the next vertex's gather also counts. The two are weighted by the balance
+        heuristic on their densities for the middle point (Veach's multiple importance sampling),
+        so each path counts once."""
         mi, dr = self.mi, self.dr
         scene = self.r.scene
         n = dr.width(active)
@@ -292,36 +307,61 @@ class SplitEstimator:
         rnd = lambda: f32(rng.random(n))
         ctx_r = mi.BSDFContext(mi.TransportMode.Radiance)
         beta, active = type(beta)(beta), mi.Bool(active)  # copies: the caller's are reused
+        deep = min(self.deep_vpls, self.K)
+        prev = None  # the MIS record of the segment into this vertex
         for vertex in range(vertices):
             bsdf_x = si.bsdf(ray)
-            M = first_M if vertex == 0 else min(self.deep_vpls, self.K)
+            M = first_M if vertex == 0 else deep
+            ctx = first_ctx if (vertex == 0 and first_ctx is not None) else ctx_r
             if M > 0:
                 sub = _u32(mi, np.minimum((rng.random(n) * self.S).astype(np.uint32), self.S - 1))
-                c = beta * self._nee(vp, si, bsdf_x, active, M, rnd(), sub)
+                c = beta * self._nee(vp, si, bsdf_x, active, M, rnd(), sub, mis=prev)
                 if self.keep_vertices is not None:  # diagnostics: each vertex's image
                     self.keep_vertices.append(np.array(c[0], np.float64).reshape(self.size[1], self.size[0], -1).mean(axis=2)
                                               if n == self.size[0] * self.size[1] * self.gather_spp else np.array(c[0], np.float64))
                 acc += c
             if vertex == vertices - 1:
                 break
-            ctx = first_ctx if (vertex == 0 and first_ctx is not None) else ctx_r
+            Mg = 0
+            if gp is not None:
+                Mg = (self.K if first_ghost_M is None else first_ghost_M) if vertex == 0 else deep
+                Mg = min(Mg, self.K)
+            if Mg > 0:
+                sub2 = _u32(mi, np.minimum((rng.random(n) * gp["per_beam"]).astype(np.uint32), gp["per_beam"] - 1))
+                cg = beta * self._nee(gp, si, bsdf_x, active, Mg, rnd(), sub2, ctx_x=ctx, mis=("ghost", deep / self.K))
+                if self.keep_vertices is not None and n == self.size[0] * self.size[1] * self.gather_spp:
+                    self.keep_vertices.append(("ghost", vertex, np.array(cg[0], np.float64).reshape(self.size[1], self.size[0], -1).mean(axis=2)))
+                acc += cg
             bs, bw = bsdf_x.sample(ctx, si, rnd(), mi.Point2f(rnd(), rnd()), active)
             wo = si.to_world(bs.wo)
             # no light leaks through one-sided walls (geometric against shading side)
             active &= (dr.dot(si.n, wo) * mi.Frame3f.cos_theta(bs.wo) > 0) & dr.any(bw != 0)
             beta *= bw
+            pdf = bsdf_x.pdf(ctx, si, bs.wo, active) if gp is not None else None
             ray = si.spawn_ray(wo)
             si = scene.ray_intersect(ray, active)
             active &= si.is_valid()
+            if gp is not None:
+                prev = ("camera", pdf / dr.maximum(dr.square(si.t), self.min_dist_m ** 2), Mg / self.K)
         return acc
 
-    def _nee(self, vp, si, bsdf_x, hit, M, xi, sub):
+    def _nee(self, vp, si, bsdf_x, hit, M, xi, sub, ctx_x=None, mis=None):
+        """Light from ``M`` of the ``K`` lit spots (systematic sample, offset ``xi``) leaving ``si`` toward ``-ray``.
+
+        ``vp``: the lit spots (:meth:`_vpls`, ``S`` records a beam) or the ghost spots
+        (:meth:`_ghosts`, ``vp["per_beam"]`` records a beam). ``ctx_x``: the lobes of ``si``'s
+        BSDF that count (default all). ``mis``: multiple importance weights against the other
+        strategy for the same last segment (:meth:`_walk`): ``("camera", pdf_prev / t^2, s_prev)``
+        for a lit spot reached by the camera path's sampled direction, ``("ghost", s_next)`` for
+        a ghost spot, which the light's own lobe sampled."""
         r2_min = self.min_dist_m ** 2
-        """Light from ``M`` of the ``K`` lit spots (systematic sample, offset ``xi``) leaving ``si`` toward ``-ray``."""
         mi, dr = self.mi, self.dr
-        scene, S, K = self.r.scene, self.S, self.K
+        scene, K = self.r.scene, self.K
+        S = vp.get("per_beam", self.S)
         ctx_r, ctx_i = mi.BSDFContext(mi.TransportMode.Radiance), mi.BSDFContext(mi.TransportMode.Importance)
+        ctx_x = ctx_r if ctx_x is None else ctx_x
         scale = K / M
+        sel = M / K  # each beam's inclusion probability here
 
         def body(m, acc):
             k = mi.UInt32(dr.minimum(dr.floor((mi.Float(m) + xi) * scale), K - 1))
@@ -341,13 +381,62 @@ class SplitEstimator:
             wdir = d * dr.rsqrt(r2)
             ok = hit & (r2 > 0) & (dr.dot(si.n, wdir) > 0) & (dr.dot(n1, -wdir) > 0) & dr.any(pw != 0)
             ok &= ~scene.ray_test(si.spawn_ray_to(p1), ok)
-            fx = bsdf_x.eval(ctx_r, si, si.to_local(wdir), ok)
+            fx = bsdf_x.eval(ctx_x, si, si.to_local(wdir), ok)
             f1 = b1.eval(ctx_i, si1, si1.to_local(-wdir), ok)
-            acc += dr.select(ok, pw * f1 * fx * (scale / dr.maximum(r2, r2_min)), 0.0)
+            r2c = dr.maximum(r2, r2_min)
+            c = pw * f1 * fx * (scale / r2c)
+            if mis is not None and mis[0] == "camera":  # this vertex was sampled from the last: balance against the ghost
+                p_cam = sel * mis[1]
+                p_ghost = mis[2] * b1.pdf(ctx_i, si1, si1.to_local(-wdir), ok) / r2c
+                p_ghost = dr.select(r2 > self.ghost_min_m ** 2, p_ghost, 0.0)  # the ghosts' domain (see _ghosts)
+                c *= p_cam / dr.maximum(p_cam + p_ghost, 1e-30)
+            elif mis is not None:  # a ghost spot: the light sampled it; the camera could have, from here
+                p_cam = mis[1] * bsdf_x.pdf(ctx_x, si, si.to_local(wdir), ok) / r2c
+                p_ghost = sel * dr.gather(mi.Float, vp["q"], j)
+                c *= p_ghost / dr.maximum(p_cam + p_ghost, 1e-30)
+            acc += dr.select(ok, c, 0.0)
             return m + 1, acc
 
         _, acc = dr.while_loop((mi.UInt32(0), dr.zeros(mi.Spectrum, dr.width(si.p))), lambda m, acc: m < M, body)
         return acc
+
+    def _ghosts(self, vp, seed: int):
+        """Ghost spots: where each lit spot's own lobe sends its light (``ghosts`` records a beam).
+
+        Per beam, ``ghosts`` sub-rays (at random) each sample their spot's BSDF toward the wall:
+        on polished steel this is the laser's specular reflection, a bright second spot a few mm
+        wide that a camera path can only find by chance. Each record carries the power that
+        reaches it (``P f cos / pdf``) and ``q = pdf / r^2``, the area density of that sampling
+        (for the multiple importance weights, :meth:`_nee`)."""
+        mi, dr = self.mi, self.dr
+        K, S, N = self.K, self.S, self.ghosts
+        rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x6AC])
+        j = _u32(mi, (np.repeat(np.arange(K), N) * S + rng.integers(0, S, K * N)).astype(np.uint32))
+        f32 = lambda a: _f32(mi, a)
+        si1 = dr.zeros(mi.SurfaceInteraction3f, K * N)
+        si1.p = dr.gather(mi.Point3f, vp["p"], j)
+        si1.n = dr.gather(mi.Normal3f, vp["n"], j)
+        si1.sh_frame = mi.Frame3f(si1.n)
+        si1.uv = dr.gather(mi.Point2f, vp["uv"], j)
+        si1.wi = si1.sh_frame.to_local(dr.gather(mi.Vector3f, vp["wi"], j))
+        b1 = dr.gather(mi.BSDFPtr, vp["bsdf"], j)
+        pw = dr.gather(mi.Spectrum, vp["w"], j)
+        ctx_i = mi.BSDFContext(mi.TransportMode.Importance)
+        ok = dr.any(pw != 0)
+        bs, bw = b1.sample(ctx_i, si1, f32(rng.random(K * N)), mi.Point2f(f32(rng.random(K * N)), f32(rng.random(K * N))), ok)
+        wo = si1.to_world(bs.wo)
+        ok &= (mi.Frame3f.cos_theta(bs.wo) > 0) & (dr.dot(si1.n, wo) > 0) & dr.any(bw != 0)
+        ray = si1.spawn_ray(wo)
+        si2 = self.r.scene.ray_intersect(ray, ok)
+        ok &= si2.is_valid() & (dr.dot(si2.n, -wo) > 0)
+        # only ghosts farther than ghost_min_m from their spot: nearer, the camera's strategy alone
+        # (a ghost beside its own spot and beside the pixel's point is a 1/r^2 firefly for both)
+        ok &= si2.t > self.ghost_min_m
+        q = b1.pdf(ctx_i, si1, bs.wo, ok) / dr.maximum(dr.square(si2.t), self.min_dist_m ** 2)
+        gp = {"p": si2.p, "n": si2.n, "wi": -wo, "w": dr.select(ok, pw * bw, 0.0), "bsdf": si2.bsdf(ray), "uv": si2.uv,
+              "q": dr.select(ok, q, 0.0), "per_beam": N}
+        dr.eval(gp["p"], gp["n"], gp["wi"], gp["w"], gp["uv"], gp["q"])
+        return gp
 
     # --- all ------------------------------------------------------------------------------------
     def render(self, seed: int, spp: int) -> np.ndarray:
