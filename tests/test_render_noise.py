@@ -79,7 +79,8 @@ def test_dot_noise_is_monte_carlo_variance(mill, mill_noise):
 # dots / background: mill scale 2.4 / 6.9 at spp 1 (the default), 1.0 / 3.4 at spp 4; polished steel
 # 7.7 / 33 and 2.0 / 35 (its background fireflies do not fall with spp); with true_spot_power,
 # ptracer 1 spp: mill 2.8 / 8.6, polished 9.3 / 28. At 640x480 see docs/camera.md. The goal is <= 1/3; the
-# split estimator (below) does not meet it either, so the default stays ptracer.
+# split estimator (below) meets it on five of the seven materials at 640x480 but costs ~100x the time,
+# so the default stays ptracer.
 @pytest.mark.xfail(strict=True, reason="finding: the default render (ptracer, 1 spp) is 3-300x noisier "
                    "than the sensor, worst in the background of polished steel; docs/camera.md")
 def test_default_render_noise_is_3x_below_the_sensor(mill_noise):
@@ -98,15 +99,17 @@ def split_noise(tmp_path_factory):
 
 
 def test_split_estimator_cuts_the_render_noise(mill_noise, split_noise):
-    """Exact dots plus camera-side interreflections, against ptracer at 1 spp (seeds 1, 2, measured
-    2026-12-17; ptracer with true_spot_power in brackets): mill scale dots 0.125 (2.8), background
-    0.65 (8.6); polished steel dots 0.36 (9.3), background 5.1 (28), its 99.9th percentile 12.6
-    (35.5). The dots meet the goal on mill scale; the background does not (docs/camera.md)."""
+    """Exact dots plus camera-side interreflections, with its glow cache and ghost spots (its
+    defaults), against ptracer at 1 spp, at the fixed 33 ms (seeds 1, 2). Measured 2026-12-24:
+    mill scale dots 0.067, background 0.19 (ptracer 2.8 / 8.6; the split without cache and ghosts
+    0.125 / 0.65); polished steel dots 0.29, background 0.81, its 99.9th percentile 5.1 (ptracer
+    9.3 / 28 / 35.5; the split without them 0.36 / 5.1 / 12.6). At 640x480, metered, polished
+    steel does not meet the goal (docs/camera.md)."""
     m, p = split_noise["mill_scale_steel"], split_noise["polished_steel"]
-    assert m["dots"]["ratio"] <= 1 / 3, m["dots"]
-    assert m["background"]["ratio"] < mill_noise[1]["background"]["ratio"] / 6, (m["background"], mill_noise[1]["background"])
-    assert p["dots"]["ratio"] < 1.0 and p["background"]["ratio"] < 10, p
-    assert p["background"]["ratio_p999"] < 25, p["background"]
+    assert m["dots"]["ratio"] <= 1 / 3 and m["background"]["ratio"] <= 1 / 3, m
+    assert m["background"]["ratio"] < mill_noise[1]["background"]["ratio"] / 20, (m["background"], mill_noise[1]["background"])
+    assert p["dots"]["ratio"] < 0.6 and p["background"]["ratio"] < 2.0, p
+    assert p["background"]["ratio_p999"] < 10, p["background"]
 
 
 def test_render_noise_at_the_metered_exposure(mill):

@@ -31,7 +31,16 @@ wall, camera) and each part gets the estimator that suits it:
   Measured worse than the camera side (light tracing's glossy fireflies come back), so the default
   is ``camera_depth = max_depth``: no light tracing at all.
 
-Sum = an estimate of the same image as ``ptracer``, unbiased but for the clamp (tests compare the
+* **the glow cache** (:mod:`.glow_cache`, ``glow_cache_px``; ``auto`` with ``render.estimator:
+  split``): the first vertex's diffuse lobe reads its light of depths >= 4 from an irradiance
+  cache on an image grid; the pixel's path then samples only the other lobes.
+* **ghost spots** (:meth:`SplitEstimator._ghosts`, ``ghosts``; 16 with the split): each lit
+  spot's own lobe sampled to the wall (on a glossy wall the laser's specular reflection, a second
+  bright spot) and gathered at the camera vertices, weighted against the camera path's own
+  sampling of that segment by the balance heuristic (:meth:`SplitEstimator._nee`).
+
+Sum = an estimate of the same image as ``ptracer``, unbiased but for the clamp (and the glow
+cache's interpolation) (tests compare the
 means; on polished steel ptracer's own mean is too heavy-tailed for a tight check: 256 spp seeds
 differ by 11 % in the background, and the split mean lies within them).
 RGB and mono variants only (the laser band in R); the LED ring is not split (refused).
