@@ -168,3 +168,33 @@ def test_bad_glow_cache_settings_are_named(render, field, tmp_path):
     with pytest.raises(ConfigError) as e:
         prepare(cfg)
     assert field in str(e.value)
+
+
+def test_cache_keeps_the_mean_at_a_tee(tmp_path):
+    """A right tee 80 mm ahead: the branch's opening and its far wall are edges where no cache
+    point agrees (the fallback's own cache points) and where the plane test must refuse a point
+    behind the opening. Lambertian white (the deepest glow), 3 seeds each."""
+    from pipescan import backend
+    from pipescan.render import build_sensors, prepare
+    from pipescan.trajectory import frames
+
+    spec = tmp_path / "tee.yaml"
+    spec.write_text("name: tee\nbore_mm: 100\nwall_mm: 4\nmaterial: lambertian_white\nsegments:\n"
+                    "  - {kind: straight, length_mm: 400}\n"
+                    "  - {kind: tee, branch: right, run: open, follow: run, length_mm: 200, stub_length_mm: 250}\n"
+                    "  - {kind: straight, length_mm: 400}\n")
+    out = []
+    for px in (0, 8):
+        cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 5, "trajectory": {"start_m": 0.25, "max_frames": 1},
+               "ring_head": {"count": 32}, "camera": {"width": 160, "height": 120, "fov_x_deg": 90},
+               "render": {"estimator": "split", "glow_cache_px": px, "glow_cache_paths": 256}, "sensor": {"preset": "imx477"}}
+        setup = prepare(cfg)
+        backend.select_variant(*setup.backend)
+        r, _ = build_sensors(setup)
+        T = next(iter(frames(setup.network, setup.trajectory)))[2]
+        out.append((r, _means(r, T, (1, 2, 3))))
+    (_, (a, bg)), (cached, (b, _)) = out
+    print("tee: fallback", cached._split.glow_cache.stats, "total", b.sum() / a.sum(), "background", b[bg].mean() / a[bg].mean())
+    assert cached._split.glow_cache.stats["fallback_pixels"] > 0  # the edges are there
+    assert b.sum() == pytest.approx(a.sum(), rel=0.015)
+    assert b[bg].mean() == pytest.approx(a[bg].mean(), rel=0.03)
