@@ -1,6 +1,6 @@
 """Monte Carlo noise of the default camera render against the sensor's temporal noise, per material.
 
-Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split] [--exposure-s auto]``.
+Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split] [--exposure-s auto] [--glossy-paths G]``.
 Scene: straight 100 mm pipe of each shipped material, 127 dots (r0 15 mm, tilt 30 deg, 1 mW, 1 mrad),
 camera 0.15 m behind the ring, 90 deg FoV, ptracer, IMX477 (red sites). Two renders with different
 seeds: render sigma^2 = var(A - B)/2 per pixel, in DN through the EMVA slope, against the EMVA
@@ -20,7 +20,8 @@ from pathlib import Path
 MATERIALS = ("polished_steel", "machined_steel", "mill_scale_steel", "rusted_steel", "pvc", "lambertian_grey", "lambertian_white")
 
 
-def renderer_for(material: str, width: int, height: int, spp, max_depth: int, tmp: Path, estimator: str = "ptracer"):
+def renderer_for(material: str, width: int, height: int, spp, max_depth: int, tmp: Path, estimator: str = "ptracer",
+                 extra: dict | None = None):
     from pipescan import backend
     from pipescan.render import build_sensors, prepare
     from pipescan.trajectory import frames
@@ -28,7 +29,7 @@ def renderer_for(material: str, width: int, height: int, spp, max_depth: int, tm
     spec = tmp / f"straight_{material}.yaml"
     spec.write_text(f"name: straight_{material}\nbore_mm: 100\nwall_mm: 4\nmaterial: {material}\n"
                     "segments:\n  - {kind: straight, length_mm: 2000}\n")
-    render = {"max_depth": max_depth, "estimator": estimator} | ({} if spp is None else {"spp": spp})
+    render = {"max_depth": max_depth, "estimator": estimator} | ({} if spp is None else {"spp": spp}) | (extra or {})
     cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": 5, "trajectory": {"start_m": 0.5, "max_frames": 1},
            "ring_head": {"count": 127, "radius_m": 0.015, "tilt_deg": 30},
            "camera": {"fov_x_deg": 90, "distance_behind_ring_m": 0.15, "width": width, "height": height},
@@ -49,7 +50,9 @@ def main(argv=None):
     ap.add_argument("--materials", nargs="*", default=list(MATERIALS))
     ap.add_argument("--estimator", default="ptracer", choices=("ptracer", "split"))
     ap.add_argument("--exposure-s", default=None, help="the sensor's exposure, s, or 'auto' (metered on the first render); default the camera's 33 ms")
+    ap.add_argument("--glossy-paths", type=int, default=None, help="split estimator: render.glossy_paths (default 1)")
     args = ap.parse_args(argv)
+    extra = {} if args.glossy_paths is None else {"glossy_paths": args.glossy_paths}
     exposure = args.exposure_s if args.exposure_s in (None, "auto") else float(args.exposure_s)
     from pipescan.camera.render import render_noise
 
@@ -59,7 +62,7 @@ def main(argv=None):
     print(f"{'material':18s} {'spp':>4s} {'dots':>7s} {'p99.9':>7s} {'bg':>7s} {'p99.9':>7s} {'dot DN':>7s} {'bg DN':>7s} {'fps':>6s}")
     with tempfile.TemporaryDirectory() as d:
         for mat in args.materials:
-            r, sensor, T = renderer_for(mat, args.width, args.height, None, args.max_depth, Path(d), args.estimator)
+            r, sensor, T = renderer_for(mat, args.width, args.height, None, args.max_depth, Path(d), args.estimator, extra)
             r.render(T, seed=0)  # compile
             for spp in args.spp or [r.spp]:
                 m = render_noise(r, sensor, T, seeds=(11, 12), spp=spp, exposure_s=exposure)

@@ -180,8 +180,8 @@ class RunSetup:
 
 
 def _glow_cache(r: dict) -> None:
-    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache) and ``ghost_spots``
-    (pipescan.camera.direct): only with the split estimator, where ``glow_cache_px: auto`` (its
+    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache), ``ghost_spots`` and
+    ``glossy_paths`` (pipescan.camera.direct): only with the split estimator, where ``glow_cache_px: auto`` (its
     default) is one cache point every 1/20 of the image's width."""
     from .camera.direct import DEFAULT_GHOST_SPOTS
     from .camera.glow_cache import DEFAULT_PATHS
@@ -203,9 +203,14 @@ def _glow_cache(r: dict) -> None:
         if isinstance(g, bool) or not isinstance(g, int) or g < 0:
             raise ConfigError("render", "ghost_spots", g, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
         r["ghost_spots"] = g
+        gl = r.get("glossy_paths", 1)
+        if isinstance(gl, bool) or not isinstance(gl, int) or gl < 1:
+            raise ConfigError("render", "glossy_paths", gl, "an integer >= 1 (continuations of each pixel's path past its glossy lobes)")
+        r["glossy_paths"] = gl
     else:
-        if "ghost_spots" in r:
-            raise ConfigError("render", "ghost_spots", r["ghost_spots"], "set only with render.estimator: split")
+        for key in ("ghost_spots", "glossy_paths"):
+            if key in r:
+                raise ConfigError("render", key, r[key], "set only with render.estimator: split")
         r.pop("glow_cache_px", None)
 
 
@@ -289,7 +294,7 @@ def prepare(cfg: dict) -> RunSetup:
         from .camera.sensor import load_sensor_preset
 
         r = {"spp": DEFAULT_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
-        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots"})
+        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths"})
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         if r.get("estimator", "ptracer") not in ESTIMATORS:

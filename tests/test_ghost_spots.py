@@ -68,11 +68,29 @@ def test_ghosts_cut_the_glossy_background_noise(tmp_path):
     assert b["ratio"] < 0.6 * a["ratio"], (a, b)
 
 
-@pytest.mark.parametrize("render", [{"ghost_spots": 8}, {"estimator": "split", "ghost_spots": -1},
+def test_glossy_paths_keep_the_mean_and_split_the_variance(tmp_path):
+    """``render.glossy_paths``: each pixel's path past its first vertex's glossy lobes continued g
+    times at 1/g of the weight (the first vertex's ghosts gathered once). Machined steel,
+    background: the mean unchanged (4 seeds), the render noise down by about sqrt(g) (measured
+    2026-12-24 at 320x240 with 127 dots: 2.18 at g = 1, 1.18 at g = 4)."""
+    one, cam, T = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64)
+    four, _, _ = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64, glossy_paths=4)
+    assert four._split.glossy_paths == 4
+    a, bg = _means(one, T, (1, 2, 3, 4))
+    b, _ = _means(four, T, (1, 2, 3, 4))
+    assert b.sum() == pytest.approx(a.sum(), rel=0.01)
+    assert b[bg].mean() == pytest.approx(a[bg].mean(), rel=0.03)
+    n1 = render_noise(one, cam, T, seeds=(1, 2), exposure_s="auto")["background"]["ratio"]
+    n4 = render_noise(four, cam, T, seeds=(1, 2), exposure_s="auto")["background"]["ratio"]
+    print("machined background ratio, glossy_paths 1 / 4:", n1, n4)
+    assert n4 < 0.75 * n1, (n1, n4)
+
+
+@pytest.mark.parametrize("render", [{"ghost_spots": 8}, {"glossy_paths": 2}, {"estimator": "split", "glossy_paths": 0}, {"estimator": "split", "ghost_spots": -1},
                                     {"estimator": "split", "ghost_spots": 2.5}, {"estimator": "split", "ghost_spots": True}])
 def test_bad_ghost_settings_are_named(render, tmp_path):
     from pipescan.render import prepare
 
     with pytest.raises(ConfigError) as e:
         prepare({"network": str(straight_spec(tmp_path, "lambertian_grey")), "render": render})
-    assert "ghost_spots" in str(e.value)
+    assert next(iter(k for k in render if k != "estimator")) in str(e.value)

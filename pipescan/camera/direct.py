@@ -91,6 +91,9 @@ class SplitEstimator:
         Beams gathered at each camera vertex after the first (systematic sample).
     min_dist_m : float
         The clamp of ``r`` in the gather, m (the only bias).
+    glossy_paths : int
+        Independent continuations of each pixel's camera path past its first vertex (past its
+        glossy lobes with the glow cache), each at ``1 / glossy_paths`` of the weight.
     glow_cache_px, glow_cache_paths : int
         The glow cache's spacing (pixels; 0 = none; ``"auto"``: 1/20 of the width) and directions per
         cache point (:mod:`.glow_cache`).
@@ -99,7 +102,7 @@ class SplitEstimator:
     def __init__(self, renderer, subrays: int = DEFAULT_SUBRAYS, gather: bool = True, gather_spp: int = 1,
                  camera_depth: int | None = None, deep_vpls: int = DEFAULT_DEEP_VPLS,
                  min_dist_m: float = DEFAULT_MIN_DIST_M, glow_cache_px: int = 0, glow_cache_paths: int | None = None,
-                 ghosts: int = 0):
+                 ghosts: int = 0, glossy_paths: int = 1):
         import drjit as dr
         import mitsuba as mi
 
@@ -140,6 +143,9 @@ class SplitEstimator:
             raise ConfigError(w, "ghosts", ghosts, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
         self.ghosts = int(ghosts)
         self.ghost_min_m = DEFAULT_GHOST_MIN_M
+        if isinstance(glossy_paths, bool) or not isinstance(glossy_paths, (int, np.integer)) or glossy_paths < 1:
+            raise ConfigError(w, "glossy_paths", glossy_paths, "an integer >= 1 (continuations of each pixel's path past its first glossy vertex)")
+        self.glossy_paths = int(glossy_paths)
         self.glow_cache = None
         if glow_cache_px and self.gather_on:
             from .glow_cache import AUTO_POINTS_ACROSS, DEFAULT_PATHS, GlowCache
@@ -246,14 +252,26 @@ class SplitEstimator:
         acc = dr.zeros(mi.Spectrum, n)
         cache = self.glow_cache if self.split_depth >= 4 else None
         gp = self._ghosts(vp, seed) if self.ghosts and self.split_depth >= 4 else None
-        if cache is None:
+        g = self.glossy_paths if self.split_depth >= 4 else 1
+        if cache is None and g == 1:
             acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K, gp=gp)
             return self._image(acc, H, W, spp)
         acc = self._walk(vp, si, ray, beta, active, 1, rng, acc, first_M=self.K)  # depth 3
-        if cache.other_lobes:  # glossy and specular lobes of the first vertex: the path goes on
-            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=cache.ctx_other,
-                             gp=gp)
+        if cache is None or cache.other_lobes:
+            # the first vertex's other lobes (all of them without the cache): ``glossy_paths``
+            # independent continuations, each at 1/g of the weight (splitting: unbiased, variance / g)
+            ctx = None if cache is None else cache.ctx_other
+            done = None
+            if gp is not None and g > 1:  # the first vertex's ghosts do not depend on the continuation: once
+                acc = self._ghosts_at(gp, si, ray, beta, active, self.K, ctx, rng, acc)
+                done = self.K
+            for _ in range(g):
+                acc = self._walk(vp, si, ray, beta / g, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=ctx, gp=gp,
+                                 first_ghosts_done=done)
+                self.dr.eval(acc)  # one walk a kernel: g walks fused would be one huge kernel to compile
         img = self._image(acc, H, W, spp)
+        if cache is None:
+            return img
         fd = beta * cache.diffuse_f(si, active)  # the first vertex's diffuse lobe toward the camera
         dr.eval(fd)
         lanes = self._lanes(fd)
@@ -297,7 +315,18 @@ class SplitEstimator:
         out = np.stack([np.array(acc[c] if ch == 3 else acc[0], np.float64) for c in range(ch)], axis=-1)
         return out.reshape(H, W, spp, ch).mean(axis=2)
 
-    def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None, gp=None, first_ghost_M=None):
+    def _ghosts_at(self, gp, si, ray, beta, active, M, ctx, rng, acc):
+        """The ghosts of ``M`` beams gathered at ``si`` (as :meth:`_walk` gathers them at a first vertex)."""
+        mi, dr = self.mi, self.dr
+        n = dr.width(active)
+        ctx = mi.BSDFContext(mi.TransportMode.Radiance) if ctx is None else ctx
+        sub2 = _u32(mi, np.minimum((rng.random(n) * gp["per_beam"]).astype(np.uint32), gp["per_beam"] - 1))
+        c = beta * self._nee(gp, si, si.bsdf(ray), active, M, _f32(mi, rng.random(n)), sub2, ctx_x=ctx,
+                             mis=("ghost", min(self.deep_vpls, self.K) / self.K))
+        return acc + c
+
+    def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None, gp=None, first_ghost_M=None,
+              first_ghosts_done=None):
         """Walk a camera-side path of ``vertices`` vertices from ``si`` (the hit of ``ray``), gathering the lit spots.
 
         At the first vertex ``first_M`` beams are gathered (0: none) and the next direction is
@@ -308,7 +337,8 @@ class SplitEstimator:
         (``first_ghost_M`` beams at the first, ``deep_vpls`` later): the path vertex -> ghost ->
         lit spot, which the next vertex's gather also counts. The two are weighted by the balance
         heuristic on their densities for the middle point (Veach's multiple importance sampling),
-        so each path counts once."""
+        so each path counts once. ``first_ghosts_done``: the first vertex's ghosts were gathered by
+        the caller, from that many beams (the weights still need it)."""
         mi, dr = self.mi, self.dr
         scene = self.r.scene
         n = dr.width(active)
@@ -335,6 +365,9 @@ class SplitEstimator:
             if gp is not None:
                 Mg = (self.K if first_ghost_M is None else first_ghost_M) if vertex == 0 else deep
                 Mg = min(Mg, self.K)
+            Mg_mis = Mg  # the ghosts' selection at this vertex, for the next vertex's weights
+            if vertex == 0 and first_ghosts_done is not None:  # gathered by the caller, once for every continuation
+                Mg, Mg_mis = 0, first_ghosts_done
             if Mg > 0:
                 sub2 = _u32(mi, np.minimum((rng.random(n) * gp["per_beam"]).astype(np.uint32), gp["per_beam"] - 1))
                 cg = beta * self._nee(gp, si, bsdf_x, active, Mg, rnd(), sub2, ctx_x=ctx, mis=("ghost", deep / self.K))
@@ -351,7 +384,7 @@ class SplitEstimator:
             si = scene.ray_intersect(ray, active)
             active &= si.is_valid()
             if gp is not None:
-                prev = ("camera", pdf / dr.maximum(dr.square(si.t), self.min_dist_m ** 2), Mg / self.K)
+                prev = ("camera", pdf / dr.maximum(dr.square(si.t), self.min_dist_m ** 2), Mg_mis / self.K)
         return acc
 
     def _nee(self, vp, si, bsdf_x, hit, M, xi, sub, ctx_x=None, mis=None):
