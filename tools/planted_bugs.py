@@ -463,8 +463,8 @@ CATALOGUE: list[Bug] = [
         "glow-cache-diffuse-twice",
         "glow cache: the first vertex's path samples every lobe, so its diffuse glow counts twice",
         "pipescan/camera/direct.py",
-        "first_M=0, first_ctx=cache.ctx_other,\n",
-        "first_M=0, first_ctx=None,\n",
+        "            ctx = None if cache is None else cache.ctx_other\n",
+        "            ctx = None\n",
         ("tests/test_glow_cache.py::test_cache_keeps_the_mean",),
     ),
     Bug(
