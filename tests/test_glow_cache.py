@@ -129,17 +129,17 @@ def test_cache_keeps_the_mean(material, tmp_path):
 @pytest.mark.parametrize("material", ["lambertian_white", "pvc"])
 def test_cache_cuts_the_background_noise(material, tmp_path):
     """Background render noise against the sensor's (metered exposure), measured 2026-12-24 with
-    this scene (160x120, 32 dots, spacing 8 px, 1024 paths): Lambertian white 5.25 without the cache,
-    0.31 with it; PVC 2.13 and 0.36 (its coat's glossy lobe still walks, and the far wall at the
-    image's centre, which sees the lit band at a small solid angle, is the noisiest part of the
-    cache). At 640x480 the same defaults give 0.12 and 0.29 (benchmarks/accuracy_render_noise.py)."""
+    this scene (160x120, 32 dots, spacing 8 px, 1024 paths, ghost spots on in both): Lambertian white
+    3.38 without the cache, 0.27 with it; PVC 1.15 and 0.26. The far wall at the image's centre,
+    which sees the lit band at a small solid angle, is the cache's noisiest part. At 640x480 the
+    split's defaults give 0.11 and 0.16 (benchmarks/accuracy_render_noise.py)."""
     plain, cam, T = _renderer(material, tmp_path, glow_cache_px=0)
     cached, _, _ = _renderer(material, tmp_path, glow_cache_px=8, glow_cache_paths=1024)
     a = render_noise(plain, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     b = render_noise(cached, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     print(material, "background ratio without / with the cache:", a["ratio"], b["ratio"])
     assert b["ratio"] < a["ratio"] / 4, (a, b)
-    assert b["ratio"] <= {"lambertian_white": 1 / 3, "pvc": 0.45}[material], b
+    assert b["ratio"] <= 1 / 3, b
 
 
 def test_auto_spacing_and_no_diffuse_lobe(tmp_path):
@@ -173,7 +173,8 @@ def test_bad_glow_cache_settings_are_named(render, field, tmp_path):
 def test_cache_keeps_the_mean_at_a_tee(tmp_path):
     """A right tee 80 mm ahead: the branch's opening and its far wall are edges where no cache
     point agrees (the fallback's own cache points) and where the plane test must refuse a point
-    behind the opening. Lambertian white (the deepest glow), 3 seeds each."""
+    behind the opening. Lambertian white (the deepest glow), 3 seeds each. Measured 2026-12-24:
+    264 pixels fall back, total 0.995, background 1.000 of the uncached estimator's."""
     from pipescan import backend
     from pipescan.render import build_sensors, prepare
     from pipescan.trajectory import frames

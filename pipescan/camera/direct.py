@@ -280,7 +280,7 @@ class SplitEstimator:
         fill = lanes * glow
         if need.any():  # no cache point agrees (a silhouette, a far wall seen edge on): the pixel is one of its own
             k = np.flatnonzero(need)
-            _p, _n, _ok, own = cache.glow_at(self, vp, seed, px[k], py[k], cache.fallback_paths)
+            _p, _n, _ok, own, _h = cache.glow_at(self, vp, seed, px[k], py[k], cache.fallback_paths)
             fill[k] = lanes[k] * own
         cache.stats["fallback_pixels"] = int(need.sum())
         ch = img.shape[-1]

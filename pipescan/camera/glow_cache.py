@@ -24,16 +24,19 @@ How
   ``C(x) = integral f_d(n, w) / f_d(n, n) L(x, w) cos dw``, the glow's irradiance weighted by the
   shape of the diffuse lobe in ``w`` (1 for a Lambertian lobe; the rough plastic's Fresnel
   transmission in and out is separable, ``f_d(wi, wo) = a(wi) b(wo)``, so this is exact for it too).
-* **A pixel** adds ``f_d(wi, n) C(x)``, with ``C`` interpolated bilinearly between the four cache
-  points around it on the image grid. A cache point counts only if it lies on the same smooth
-  surface: normals within ``max_normal_deg`` and the pixel's point within ``max_plane_deg`` of
-  the cache point's tangent plane. A pixel with no such cache point (a silhouette, the rim of
-  a branch, the far wall seen edge on) is made a cache point of its own, with a quarter of the
-  directions.
+* **A pixel** adds ``f_d(wi, n) C(x)``, with ``C`` interpolated (in its logarithm) between the
+  four cache points around it on the image grid. A cache point counts only if it lies on the
+  pixel's own smooth surface and near enough: normals within ``MAX_NORMAL_DEG``, the pixel's
+  point within ``MAX_PLANE_DEG`` of the cache point's tangent plane, and no farther from it than
+  the cache point's harmonic mean distance to the walls its directions hit (Ward's validity
+  radius: without it, cache points on one line of the far wall, 0.1-1 m apart, were blended
+  into a visible bow-tie at the image's centre). A pixel with no such cache point (a silhouette,
+  the rim of a branch, the far wall) is made a cache point of its own, with 1/16 of the
+  directions (64: Lambertian white's background 0.113 against 0.111 with 256, 640 x 480).
 * The pixel's path then samples only its first vertex's other lobes (glossy, specular).
 
-Bias: the interpolation of ``C`` (second order in the spacing on a smooth wall), and nothing
-else: every light path the uncached estimator counts is counted once. Tested against the uncached
+Bias: the interpolation of ``C`` (second order in the spacing on a smooth wall, and within the
+validity radius), and nothing else: every light path the uncached estimator counts is counted once. Tested against the uncached
 split estimator's mean and for its noise (``tests/test_glow_cache.py``); figures in docs/camera.md.
 """
 
@@ -51,6 +54,7 @@ DEFAULT_SPACING_PX = 16
 DEFAULT_PATHS = 1024  # 32 x 32 directions: Lambertian white's background 0.26x the sensor noise (320 x 240)
 AUTO_POINTS_ACROSS = 20  # "auto" spacing: 1/20 of the width (16 px at 320 x 240, 32 px at 640 x 480)
 MAX_NORMAL_DEG = 25.0  # a 100 mm bore turns 25 deg in 22 mm of wall
+MAX_DIST_HARMONIC = 1.0  # a cache point serves pixels within this many of its harmonic mean distances (Ward's radius)
 MAX_PLANE_DEG = 12.0  # the chord to a point of the same cylinder leaves the tangent plane at s / 2R rad
 
 
@@ -64,6 +68,7 @@ class CacheField:
     n: np.ndarray  # (ny * nx, 3) geometric normals
     valid: np.ndarray  # (ny * nx,) the ray hit a wall
     C: np.ndarray  # (ny * nx, 3) W m^-2 (weighted irradiance, per channel)
+    harmonic: np.ndarray | None = None  # (ny * nx,) m, Ward's harmonic mean distance (None: no distance test)
     log_interp: bool = True
 
     def lookup(self, p, n, X, Y, valid):
@@ -86,6 +91,8 @@ class CacheField:
             dist = np.sqrt(np.einsum("ij,ij->i", d, d))
             ok = valid & self.valid[k] & (np.einsum("ij,ij->i", n, self.n[k]) > cos_n)
             ok &= np.abs(np.einsum("ij,ij->i", d, self.n[k])) <= sin_plane * dist + 1e-7
+            if self.harmonic is not None:  # no farther than the scale the glow varies on (a far wall's nodes lie far apart)
+                ok &= dist <= MAX_DIST_HARMONIC * self.harmonic[k]
             w = np.where(ok, w, 0.0)
             lin += w[:, None] * self.C[k]
             log_ += w[:, None] * logC[k]
@@ -144,7 +151,7 @@ class GlowCache:
         if m < 1 or m * m != paths:
             raise ConfigError(w, "glow_cache_paths", paths, "a perfect square >= 1 (a jittered m x m grid of directions)")
         self.spacing_px, self.paths, self.m = int(spacing_px), int(paths), m
-        self.fallback_paths = max(1, int(round(math.sqrt(paths / 4)))) ** 2  # a pixel without agreeing cache points
+        self.fallback_paths = max(1, int(round(math.sqrt(paths / 16)))) ** 2  # a pixel without agreeing cache points (its own)
         self.vpls = split.deep_vpls if vpls is None else int(vpls)
         F = mi.BSDFFlags
         diffuse, other = int(F.Diffuse), int(F.All) & ~int(F.Diffuse)
@@ -168,14 +175,15 @@ class GlowCache:
         W, H = split.size
         xs, ys = _nodes(W, self.spacing_px), _nodes(H, self.spacing_px)
         px, py = (a.ravel() for a in np.meshgrid(xs / W, ys / H))
-        p, n, valid, C = self.glow_at(split, vp, seed, px, py, self.paths)
+        p, n, valid, C, harmonic = self.glow_at(split, vp, seed, px, py, self.paths)
         self.stats = {"points": int(valid.sum()), "paths": self.paths, "seconds": time.perf_counter() - t0}
-        return CacheField(xs, ys, p, n, valid, C)
+        return CacheField(xs, ys, p, n, valid, C, harmonic)
 
     def glow_at(self, split, vp, seed: int, px, py, paths: int):
         """``C`` at the first hits through film positions ``(px, py)`` (fractions), ``paths`` directions each.
 
-        Returns ``(p, n, valid, C)``: the points, their geometric normals, whether the ray hit, and C."""
+        Returns ``(p, n, valid, C, harmonic)``: the points, their geometric normals, whether the ray
+        hit, C, and the harmonic mean of the first-bounce distances (m)."""
         mi, dr = self.mi, self.dr
         P, m = int(paths), int(round(math.sqrt(paths)))
         lanes = len(px) * P
@@ -202,7 +210,10 @@ class GlowCache:
         ray = si.spawn_ray(wo_w)
         si2 = split.r.scene.ray_intersect(ray, active)
         active &= si2.is_valid()
+        inv_t = np.array(dr.select(active, 1.0 / dr.maximum(si2.t, 1e-6), 0.0), np.float64).reshape(len(px), P)
         acc = split._walk(vp, si2, ray, beta, active, split.split_depth - 3, rng, dr.zeros(mi.Spectrum, lanes),
                           first_M=min(self.vpls, split.K))
         dr.eval(acc)
-        return p, n, valid, split._lanes(acc).reshape(len(px), P, 3).sum(axis=1)
+        # Ward's harmonic mean distance to the walls the point sees: the scale its glow varies on
+        harmonic = P / np.maximum(inv_t.sum(axis=1), 1e-12)
+        return p, n, valid, split._lanes(acc).reshape(len(px), P, 3).sum(axis=1), harmonic
