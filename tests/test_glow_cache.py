@@ -199,3 +199,18 @@ def test_cache_keeps_the_mean_at_a_tee(tmp_path):
     assert cached._split.glow_cache.stats["fallback_pixels"] > 0  # the edges are there
     assert b.sum() == pytest.approx(a.sum(), rel=0.015)
     assert b[bg].mean() == pytest.approx(a[bg].mean(), rel=0.03)
+
+
+def test_cache_keeps_the_far_wall(tmp_path):
+    """The image's centre looks down the pipe: the far wall's cache points lie 0.1-1 m apart on
+    one line of the wall, so the normal and plane tests pass them, and only the validity radius
+    (Ward's harmonic mean distance) keeps them apart. Measured 2026-12-24, Lambertian white, the
+    central 12 px, 3 seeds: 1.08 of the uncached mean with it, 1.52 without (a bow-tie of glow)."""
+    plain, _, T = _renderer("lambertian_white", tmp_path, glow_cache_px=0)
+    cached, _, _ = _renderer("lambertian_white", tmp_path, glow_cache_px=8, glow_cache_paths=256)
+    a, _ = _means(plain, T, (1, 2, 3))
+    b, _ = _means(cached, T, (1, 2, 3))
+    H, W = a.shape
+    ys, xs = np.mgrid[0:H, 0:W]
+    centre = np.hypot(xs - W / 2, ys - H / 2) < 12
+    assert b[centre].mean() == pytest.approx(a[centre].mean(), rel=0.2)

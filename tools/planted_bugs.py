@@ -468,6 +468,14 @@ CATALOGUE: list[Bug] = [
         ("tests/test_glow_cache.py::test_cache_keeps_the_mean",),
     ),
     Bug(
+        "glow-cache-no-radius",
+        "glow cache: no validity radius (far-wall cache points a metre apart interpolated into one pixel)",
+        "pipescan/camera/glow_cache.py",
+        "                ok &= dist <= MAX_DIST_HARMONIC * self.harmonic[k]\n",
+        "                ok &= dist >= 0.0\n",
+        ("tests/test_glow_cache.py::test_cache_keeps_the_far_wall",),
+    ),
+    Bug(
         "ghost-mis-weight",
         "ghost spots: the ghost's path counted at full weight as well as the camera's (no MIS weight)",
         "pipescan/camera/direct.py",
