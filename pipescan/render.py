@@ -179,39 +179,26 @@ class RunSetup:
     backend: tuple = (None, "rgb")
 
 
-def _glow_cache(r: dict) -> None:
-    """``render.glow_cache_px`` / ``glow_cache_paths`` (pipescan.camera.glow_cache), ``ghost_spots`` and
-    ``glossy_paths`` (pipescan.camera.direct): only with the split estimator, where ``glow_cache_px: auto`` (its
-    default) is one cache point every 1/20 of the image's width."""
+def _split_options(r: dict) -> None:
+    """The split estimator's ``render`` keys, checked and filled in: ``glow_cache_px`` (``auto``, its
+    default: one cache point every 1/20 of the image's width; 0 = none), ``glow_cache_paths``
+    (pipescan.camera.glow_cache), ``ghost_spots`` and ``glossy_paths`` (pipescan.camera.direct).
+    With any other estimator they are refused."""
     from .camera.direct import DEFAULT_GHOST_SPOTS
-    from .camera.glow_cache import DEFAULT_PATHS
+    from .camera.glow_cache import DEFAULT_PATHS, check_paths
 
-    split = r.get("estimator", "ptracer") == "split"
-    px = r.get("glow_cache_px", "auto" if split else 0)
-    if not split and (px not in (0, "auto") or "glow_cache_paths" in r):
-        raise ConfigError("render", "glow_cache_px" if px not in (0, "auto") else "glow_cache_paths",
-                          px if px not in (0, "auto") else r["glow_cache_paths"], "set only with render.estimator: split")
-    if split:
-        if px != "auto" and (isinstance(px, bool) or not isinstance(px, int) or px < 0):
-            raise ConfigError("render", "glow_cache_px", px, "'auto', 0 (no cache) or the pixels between cache points (an integer >= 1)")
-        paths = r.get("glow_cache_paths", DEFAULT_PATHS)
-        m = int(round(paths ** 0.5)) if isinstance(paths, int) and not isinstance(paths, bool) and paths > 0 else 0
-        if m < 1 or m * m != paths:
-            raise ConfigError("render", "glow_cache_paths", paths, "a perfect square >= 1 (directions per cache point)")
-        r["glow_cache_px"], r["glow_cache_paths"] = px, paths
-        g = r.get("ghost_spots", DEFAULT_GHOST_SPOTS)
-        if isinstance(g, bool) or not isinstance(g, int) or g < 0:
-            raise ConfigError("render", "ghost_spots", g, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
-        r["ghost_spots"] = g
-        gl = r.get("glossy_paths", 1)
-        if isinstance(gl, bool) or not isinstance(gl, int) or gl < 1:
-            raise ConfigError("render", "glossy_paths", gl, "an integer >= 1 (continuations of each pixel's path past its glossy lobes)")
-        r["glossy_paths"] = gl
-    else:
-        for key in ("ghost_spots", "glossy_paths"):
+    keys = ("glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths")
+    if r.get("estimator", "ptracer") != "split":
+        for key in keys:
             if key in r:
                 raise ConfigError("render", key, r[key], "set only with render.estimator: split")
-        r.pop("glow_cache_px", None)
+        return
+    px = r.setdefault("glow_cache_px", "auto")
+    if px != "auto" and (isinstance(px, bool) or not isinstance(px, int) or px < 0):
+        raise ConfigError("render", "glow_cache_px", px, "'auto', 0 (no cache) or the pixels between cache points (an integer >= 1)")
+    check_paths(r.setdefault("glow_cache_paths", DEFAULT_PATHS))
+    _int("render", "ghost_spots", r.setdefault("ghost_spots", DEFAULT_GHOST_SPOTS), 0)
+    _int("render", "glossy_paths", r.setdefault("glossy_paths", 1), 1)
 
 
 def _int(where, field, v, lo):
@@ -303,7 +290,7 @@ def prepare(cfg: dict) -> RunSetup:
         _cap("render", "spp", r["spp"], "max_spp", lim)
         if isinstance(r["max_depth"], bool) or not isinstance(r["max_depth"], int) or not (r["max_depth"] == -1 or r["max_depth"] >= 2):
             raise ConfigError("render", "max_depth", r["max_depth"], "-1 (unbounded) or an integer >= 2")
-        _glow_cache(r)
+        _split_options(r)
         setup.render = r
         from .camera.sensor import SensorConfig
 

@@ -273,7 +273,7 @@ class SplitEstimator:
         if cache is None:
             return img
         fd = beta * cache.diffuse_f(si, active)  # the first vertex's diffuse lobe toward the camera
-        dr.eval(fd)
+        dr.eval(fd, si.p, si.n, active)  # one kernel for every numpy read below
         lanes = self._lanes(fd)
         glow, need = cache.estimate(self, vp, seed).lookup(self._lanes_p(si), self._lanes_n(si), px * W, py * H,
                                                             np.array(active, bool))
@@ -316,7 +316,8 @@ class SplitEstimator:
         return out.reshape(H, W, spp, ch).mean(axis=2)
 
     def _ghosts_at(self, gp, si, ray, beta, active, M, ctx, rng, acc):
-        """The ghosts of ``M`` beams gathered at ``si`` (as :meth:`_walk` gathers them at a first vertex)."""
+        """``acc`` plus the ghosts of ``M`` beams gathered at ``si`` through the lobes of ``ctx``, weighted
+        against the next vertex's gather of the lit spots (``deep_vpls`` beams)."""
         mi, dr = self.mi, self.dr
         n = dr.width(active)
         ctx = mi.BSDFContext(mi.TransportMode.Radiance) if ctx is None else ctx
@@ -369,11 +370,7 @@ class SplitEstimator:
             if vertex == 0 and first_ghosts_done is not None:  # gathered by the caller, once for every continuation
                 Mg, Mg_mis = 0, first_ghosts_done
             if Mg > 0:
-                sub2 = _u32(mi, np.minimum((rng.random(n) * gp["per_beam"]).astype(np.uint32), gp["per_beam"] - 1))
-                cg = beta * self._nee(gp, si, bsdf_x, active, Mg, rnd(), sub2, ctx_x=ctx, mis=("ghost", deep / self.K))
-                if self.keep_vertices is not None and n == self.size[0] * self.size[1] * self.gather_spp:
-                    self.keep_vertices.append(("ghost", vertex, np.array(cg[0], np.float64).reshape(self.size[1], self.size[0], -1).mean(axis=2)))
-                acc += cg
+                acc = self._ghosts_at(gp, si, ray, beta, active, Mg, ctx, rng, acc)
             bs, bw = bsdf_x.sample(ctx, si, rnd(), mi.Point2f(rnd(), rnd()), active)
             wo = si.to_world(bs.wo)
             # no light leaks through one-sided walls (geometric against shading side)

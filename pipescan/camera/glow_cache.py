@@ -69,7 +69,6 @@ class CacheField:
     valid: np.ndarray  # (ny * nx,) the ray hit a wall
     C: np.ndarray  # (ny * nx, 3) W m^-2 (weighted irradiance, per channel)
     harmonic: np.ndarray | None = None  # (ny * nx,) m, Ward's harmonic mean distance (None: no distance test)
-    log_interp: bool = True
 
     def lookup(self, p, n, X, Y, valid):
         """Bilinear ``C`` at film positions ``(X, Y)`` (pixels) of points ``p`` with normals ``n``.
@@ -103,7 +102,7 @@ class CacheField:
         log_[has] /= tot[has, None]
         # the glow falls off roughly exponentially away from the lit band: interpolate its logarithm
         # (exact for an exponential in the image coordinates; linear where a corner is 0)
-        glow = np.where(all_pos & has[:, None] & self.log_interp, np.exp(log_), lin)
+        glow = np.where(all_pos & has[:, None], np.exp(log_), lin)
         return glow, np.asarray(valid, bool) & ~has
 
 
@@ -139,6 +138,14 @@ def _cell(nodes: np.ndarray, x: np.ndarray):
     return i0, i0 + 1, f
 
 
+def check_paths(paths, where: str = "render") -> int:
+    """``glow_cache_paths``: a perfect square >= 1 (a jittered m x m grid of directions); returns m."""
+    m = int(round(math.sqrt(paths))) if isinstance(paths, (int, np.integer)) and not isinstance(paths, bool) and paths > 0 else 0
+    if m < 1 or m * m != paths:
+        raise ConfigError(where, "glow_cache_paths", paths, "a perfect square >= 1 (a jittered m x m grid of directions)")
+    return m
+
+
 class GlowCache:
     """The cache's settings and the lobe contexts it needs, for one :class:`.direct.SplitEstimator`."""
 
@@ -147,9 +154,7 @@ class GlowCache:
         w = "render"
         if not (isinstance(spacing_px, (int, np.integer)) and not isinstance(spacing_px, bool) and spacing_px >= 1):
             raise ConfigError(w, "glow_cache_px", spacing_px, "an integer >= 1 (pixels between cache points; 0 = no cache)")
-        m = int(round(math.sqrt(paths))) if isinstance(paths, (int, np.integer)) and not isinstance(paths, bool) and paths > 0 else 0
-        if m < 1 or m * m != paths:
-            raise ConfigError(w, "glow_cache_paths", paths, "a perfect square >= 1 (a jittered m x m grid of directions)")
+        m = check_paths(paths, w)
         self.spacing_px, self.paths, self.m = int(spacing_px), int(paths), m
         self.fallback_paths = max(1, int(round(math.sqrt(paths / 16)))) ** 2  # a pixel without agreeing cache points (its own)
         self.vpls = split.deep_vpls if vpls is None else int(vpls)
@@ -189,6 +194,7 @@ class GlowCache:
         lanes = len(px) * P
         half = np.full(lanes, 0.5)
         si, _ray, _beta, active = split._primary(np.repeat(px, P), np.repeat(py, P), half, half, half)
+        dr.eval(si, active)  # once: each numpy read below would trace the rays again
         valid = np.array(active, bool)[::P]
         p, n = split._lanes_p(si)[::P], split._lanes_n(si)[::P]
         rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x6AB, len(px), P])
@@ -210,6 +216,7 @@ class GlowCache:
         ray = si.spawn_ray(wo_w)
         si2 = split.r.scene.ray_intersect(ray, active)
         active &= si2.is_valid()
+        dr.eval(si2, active)  # read here and walked from: traced once
         inv_t = np.array(dr.select(active, 1.0 / dr.maximum(si2.t, 1e-6), 0.0), np.float64).reshape(len(px), P)
         acc = split._walk(vp, si2, ray, beta, active, split.split_depth - 3, rng, dr.zeros(mi.Spectrum, lanes),
                           first_M=min(self.vpls, split.K))
