@@ -1,6 +1,6 @@
 """Monte Carlo noise of the default camera render against the sensor's temporal noise, per material.
 
-Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split] [--exposure-s auto] [--glossy-paths G]``.
+Run by hand: ``.venv/bin/python benchmarks/accuracy_render_noise.py [--spp 1 4 16] [--width 640] [--estimator split] [--exposure-s auto] [--glossy-paths G] [--light-paths N]``.
 Scene: straight 100 mm pipe of each shipped material, 127 dots (r0 15 mm, tilt 30 deg, 1 mW, 1 mrad),
 camera 0.15 m behind the ring, 90 deg FoV, ptracer, IMX477 (red sites). Two renders with different
 seeds: render sigma^2 = var(A - B)/2 per pixel, in DN through the EMVA slope, against the EMVA
@@ -51,8 +51,11 @@ def main(argv=None):
     ap.add_argument("--estimator", default="ptracer", choices=("ptracer", "split"))
     ap.add_argument("--exposure-s", default=None, help="the sensor's exposure, s, or 'auto' (metered on the first render); default the camera's 33 ms")
     ap.add_argument("--glossy-paths", type=int, default=None, help="split estimator: render.glossy_paths (default 1)")
+    ap.add_argument("--light-paths", type=int, default=None, help="split estimator: render.light_paths (default: the render default)")
     args = ap.parse_args(argv)
     extra = {} if args.glossy_paths is None else {"glossy_paths": args.glossy_paths}
+    if args.light_paths is not None:
+        extra["light_paths"] = args.light_paths
     exposure = args.exposure_s if args.exposure_s in (None, "auto") else float(args.exposure_s)
     from pipescan.camera.render import render_noise
 

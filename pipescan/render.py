@@ -182,12 +182,13 @@ class RunSetup:
 def _split_options(r: dict) -> None:
     """The split estimator's ``render`` keys, checked and filled in: ``glow_cache_px`` (``auto``, its
     default: one cache point every 1/20 of the image's width; 0 = none), ``glow_cache_paths``
-    (pipescan.camera.glow_cache), ``ghost_spots`` and ``glossy_paths`` (pipescan.camera.direct).
+    (pipescan.camera.glow_cache), ``ghost_spots``, ``glossy_paths`` (pipescan.camera.direct) and ``light_paths``
+    (pipescan.camera.light_paths).
     With any other estimator they are refused."""
-    from .camera.direct import DEFAULT_GHOST_SPOTS
+    from .camera.direct import DEFAULT_GHOST_SPOTS, DEFAULT_LIGHT_PATHS
     from .camera.glow_cache import DEFAULT_PATHS, check_paths
 
-    keys = ("glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths")
+    keys = ("glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths", "light_paths")
     if r.get("estimator", "ptracer") != "split":
         for key in keys:
             if key in r:
@@ -199,6 +200,7 @@ def _split_options(r: dict) -> None:
     check_paths(r.setdefault("glow_cache_paths", DEFAULT_PATHS))
     _int("render", "ghost_spots", r.setdefault("ghost_spots", DEFAULT_GHOST_SPOTS), 0)
     _int("render", "glossy_paths", r.setdefault("glossy_paths", 1), 1)
+    _int("render", "light_paths", r.setdefault("light_paths", DEFAULT_LIGHT_PATHS), 0)
 
 
 def _int(where, field, v, lo):
@@ -281,7 +283,7 @@ def prepare(cfg: dict) -> RunSetup:
         from .camera.sensor import load_sensor_preset
 
         r = {"spp": DEFAULT_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
-        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths"})
+        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths", "light_paths"})
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         if r.get("estimator", "ptracer") not in ESTIMATORS:

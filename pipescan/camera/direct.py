@@ -60,7 +60,18 @@ DEFAULT_DEEP_VPLS = 8
 DEFAULT_MIN_DIST_M = 1e-3  # VPL clamp: see docs/camera.md (bias measured <= 0.2 % of the dots' gather flux at 3 mm)
 DEFAULT_GHOST_SPOTS = 16  # ghost spots sampled a beam, a pool each pixel draws one from (render.ghost_spots)
 DEFAULT_GHOST_MIN_M = 10e-3  # ghost spots nearer their own spot are left to the camera paths (both strategies then meet a 1/r^2)
+DEFAULT_LIGHT_PATHS = 4  # light paths a pixel with render.estimator: split (render.light_paths; .light_paths): 640x480 polished background 3.9 -> 2.8 at 1, 1.8 at 4
 CAMERA_DEPTH_UNBOUNDED = 8  # camera-side paths for max_depth -1; ptracer keeps the longer ones
+
+
+def _mis(p, *others):
+    """The balance heuristic's weight of the strategy of density ``p`` against ``others`` (Veach 1997).
+    The power heuristic was measured no better here (160 x 120, 4 light paths a pixel: polished
+    background 2.35 against 2.15, machined 2.45 against 2.35)."""
+    import drjit as dr
+
+    w = p / dr.maximum(p + sum(others), 1e-30)
+    return dr.select(dr.isnan(w), 0.0, w)  # inf / inf: another strategy's density overflowed, it takes the path
 
 
 def _f32(mi, a):
@@ -94,6 +105,9 @@ class SplitEstimator:
     glossy_paths : int
         Independent continuations of each pixel's camera path past its first vertex (past its
         glossy lobes with the glow cache), each at ``1 / glossy_paths`` of the weight.
+    light_paths : int
+        Light paths a pixel (``light_paths * W * H`` a frame) traced from the lit spots and joined to
+        the camera (:mod:`.light_paths`), weighted against the camera's strategies; 0 = none.
     glow_cache_px, glow_cache_paths : int
         The glow cache's spacing (pixels; 0 = none; ``"auto"``: 1/20 of the width) and directions per
         cache point (:mod:`.glow_cache`).
@@ -102,7 +116,7 @@ class SplitEstimator:
     def __init__(self, renderer, subrays: int = DEFAULT_SUBRAYS, gather: bool = True, gather_spp: int = 1,
                  camera_depth: int | None = None, deep_vpls: int = DEFAULT_DEEP_VPLS,
                  min_dist_m: float = DEFAULT_MIN_DIST_M, glow_cache_px: int = 0, glow_cache_paths: int | None = None,
-                 ghosts: int = 0, glossy_paths: int = 1):
+                 ghosts: int = 0, glossy_paths: int = 1, light_paths: int = 0):
         import drjit as dr
         import mitsuba as mi
 
@@ -139,6 +153,7 @@ class SplitEstimator:
         self.size = tuple(int(v) for v in self.film.crop_size())
         self.stats: dict = {}
         self.keep_vertices = None
+        self.light_part = None  # the last gather's light-path image (film layout), added by render()
         if isinstance(ghosts, bool) or not isinstance(ghosts, (int, np.integer)) or ghosts < 0:
             raise ConfigError(w, "ghosts", ghosts, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
         self.ghosts = int(ghosts)
@@ -146,6 +161,12 @@ class SplitEstimator:
         if isinstance(glossy_paths, bool) or not isinstance(glossy_paths, (int, np.integer)) or glossy_paths < 1:
             raise ConfigError(w, "glossy_paths", glossy_paths, "an integer >= 1 (continuations of each pixel's path past its first glossy vertex)")
         self.glossy_paths = int(glossy_paths)
+        if isinstance(light_paths, bool) or not isinstance(light_paths, (int, np.integer)) or light_paths < 0:
+            raise ConfigError(w, "light_paths", light_paths, "an integer >= 0 (light paths from the lit spots a pixel; 0 = none)")
+        if light_paths and renderer.camera.model != "pinhole":
+            raise ConfigError(w, "light_paths", light_paths, "0 with a thin-lens camera (the light paths' weights need the pinhole's direction density)")
+        self.light_paths = int(light_paths) if self.gather_on else 0  # a pixel, like ptracer's spp
+        self.light_paths_total = self.light_paths * self.size[0] * self.size[1]
         self.glow_cache = None
         if glow_cache_px and self.gather_on:
             from .glow_cache import AUTO_POINTS_ACROSS, DEFAULT_PATHS, GlowCache
@@ -253,8 +274,12 @@ class SplitEstimator:
         cache = self.glow_cache if self.split_depth >= 4 else None
         gp = self._ghosts(vp, seed) if self.ghosts and self.split_depth >= 4 else None
         g = self.glossy_paths if self.split_depth >= 4 else 1
+        lt = None
+        if self.light_paths and self.split_depth >= 4 and (cache is None or cache.other_lobes):  # a cache of every lobe: nothing left to them
+            lt = self._light_context(n, g)
         if cache is None and g == 1:
-            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K, gp=gp)
+            acc = self._walk(vp, si, ray, beta, active, self.split_depth - 2, rng, acc, first_M=self.K, gp=gp, lt=lt)
+            self.light_part = None if lt is None else self._light_image(vp, gp, seed, lt)
             return self._image(acc, H, W, spp)
         acc = self._walk(vp, si, ray, beta, active, 1, rng, acc, first_M=self.K)  # depth 3
         if cache is None or cache.other_lobes:
@@ -263,13 +288,15 @@ class SplitEstimator:
             ctx = None if cache is None else cache.ctx_other
             done = None
             if gp is not None and g > 1:  # the first vertex's ghosts do not depend on the continuation: once
-                acc = self._ghosts_at(gp, si, ray, beta, active, self.K, ctx, rng, acc)
+                lt0 = None if lt is None else (self._z_first(si, ray, active), None, lt["nL"] / lt["nc"], False)
+                acc = self._ghosts_at(gp, si, ray, beta, active, self.K, ctx, rng, acc, lt_rec=lt0)
                 done = self.K
             for _ in range(g):
                 acc = self._walk(vp, si, ray, beta / g, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=ctx, gp=gp,
-                                 first_ghosts_done=done)
+                                 first_ghosts_done=done, lt=lt)
                 self.dr.eval(acc)  # one walk a kernel: g walks fused would be one huge kernel to compile
         img = self._image(acc, H, W, spp)
+        self.light_part = None if lt is None else self._light_image(vp, gp, seed, lt)
         if cache is None:
             return img
         fd = beta * cache.diffuse_f(si, active)  # the first vertex's diffuse lobe toward the camera
@@ -315,7 +342,7 @@ class SplitEstimator:
         out = np.stack([np.array(acc[c] if ch == 3 else acc[0], np.float64) for c in range(ch)], axis=-1)
         return out.reshape(H, W, spp, ch).mean(axis=2)
 
-    def _ghosts_at(self, gp, si, ray, beta, active, M, ctx, rng, acc):
+    def _ghosts_at(self, gp, si, ray, beta, active, M, ctx, rng, acc, lt_rec=None):
         """``acc`` plus the ghosts of ``M`` beams gathered at ``si`` through the lobes of ``ctx``, weighted
         against the next vertex's gather of the lit spots (``deep_vpls`` beams)."""
         mi, dr = self.mi, self.dr
@@ -323,11 +350,11 @@ class SplitEstimator:
         ctx = mi.BSDFContext(mi.TransportMode.Radiance) if ctx is None else ctx
         sub2 = _u32(mi, np.minimum((rng.random(n) * gp["per_beam"]).astype(np.uint32), gp["per_beam"] - 1))
         c = beta * self._nee(gp, si, si.bsdf(ray), active, M, _f32(mi, rng.random(n)), sub2, ctx_x=ctx,
-                             mis=("ghost", min(self.deep_vpls, self.K) / self.K))
+                             mis=("ghost", min(self.deep_vpls, self.K) / self.K, lt_rec))
         return acc + c
 
     def _walk(self, vp, si, ray, beta, active, vertices, rng, acc, first_M, first_ctx=None, gp=None, first_ghost_M=None,
-              first_ghosts_done=None):
+              first_ghosts_done=None, lt=None):
         """Walk a camera-side path of ``vertices`` vertices from ``si`` (the hit of ``ray``), gathering the lit spots.
 
         At the first vertex ``first_M`` beams are gathered (0: none) and the next direction is
@@ -339,7 +366,12 @@ class SplitEstimator:
         lit spot, which the next vertex's gather also counts. The two are weighted by the balance
         heuristic on their densities for the middle point (Veach's multiple importance sampling),
         so each path counts once. ``first_ghosts_done``: the first vertex's ghosts were gathered by
-        the caller, from that many beams (the weights still need it)."""
+        the caller, from that many beams (the weights still need it).
+
+        With light paths ``lt`` (:meth:`_light_context`) the weights count them as a third strategy:
+        the walk carries ``Z``, the light paths' density of the vertices behind it over the camera's
+        (:mod:`.light_paths`), and ``gback``, the area factor of the segment into the vertex seen
+        from its far end."""
         mi, dr = self.mi, self.dr
         scene = self.r.scene
         n = dr.width(active)
@@ -349,6 +381,9 @@ class SplitEstimator:
         beta, active = type(beta)(beta), mi.Bool(active)  # copies: the caller's are reused
         deep = min(self.deep_vpls, self.K)
         prev = None  # the MIS record of the segment into this vertex
+        mis_on = gp is not None or lt is not None
+        if lt is not None:
+            Z, gback = self._z_first(si, ray, active), mi.Float(0.0)
         for vertex in range(vertices):
             bsdf_x = si.bsdf(ray)
             M = first_M if vertex == 0 else deep
@@ -369,20 +404,65 @@ class SplitEstimator:
             Mg_mis = Mg  # the ghosts' selection at this vertex, for the next vertex's weights
             if vertex == 0 and first_ghosts_done is not None:  # gathered by the caller, once for every continuation
                 Mg, Mg_mis = 0, first_ghosts_done
+            lt_rec = None if lt is None else (Z, gback, lt["nL"] / (lt["nc"] * (lt["g"] if vertex >= 1 else 1)), vertex >= 1)
             if Mg > 0:
-                acc = self._ghosts_at(gp, si, ray, beta, active, Mg, ctx, rng, acc)
+                acc = self._ghosts_at(gp, si, ray, beta, active, Mg, ctx, rng, acc, lt_rec=lt_rec)
             bs, bw = bsdf_x.sample(ctx, si, rnd(), mi.Point2f(rnd(), rnd()), active)
             wo = si.to_world(bs.wo)
             # no light leaks through one-sided walls (geometric against shading side)
             active &= (dr.dot(si.n, wo) * mi.Frame3f.cos_theta(bs.wo) > 0) & dr.any(bw != 0)
             beta *= bw
-            pdf = bsdf_x.pdf(ctx, si, bs.wo, active) if gp is not None else None
+            pdf = bsdf_x.pdf(ctx, si, bs.wo, active) if mis_on else None
+            if lt is not None and vertex >= 1:  # the light path's density of the step back, x_k -> x_{k-1}
+                l_back = bsdf_x.pdf(ctx_r, self._facing(si, bs.wo), si.wi, active)
+            si_prev = si
             ray = si.spawn_ray(wo)
             si = scene.ray_intersect(ray, active)
             active &= si.is_valid()
-            if gp is not None:
-                prev = ("camera", pdf / dr.maximum(dr.square(si.t), self.min_dist_m ** 2), Mg_mis / self.K)
+            t2c = dr.maximum(dr.square(si.t), self.min_dist_m ** 2)
+            if lt is not None:
+                g_fwd = dr.abs(dr.dot(si.n, wo)) / t2c
+                Z = Z * (l_back * gback if vertex >= 1 else 1.0) / dr.maximum(pdf * g_fwd, 1e-30)
+                gback = dr.abs(dr.dot(si_prev.n, wo)) / t2c
+            if mis_on:
+                prev = ("camera", pdf / t2c, Mg_mis / self.K,
+                        None if lt is None else (Z, gback, lt["nL"] / (lt["nc"] * lt["g"]), True))
         return acc
+
+    def _facing(self, si, wi_local):
+        """A copy of ``si`` whose incident direction is ``wi_local`` (for a BSDF density the other way round)."""
+        mi, dr = self.mi, self.dr
+        s2 = dr.zeros(mi.SurfaceInteraction3f, dr.width(si.p))
+        s2.p, s2.n, s2.sh_frame, s2.uv, s2.wavelengths, s2.t = si.p, si.n, si.sh_frame, si.uv, si.wavelengths, si.t
+        s2.wi = wi_local
+        return s2
+
+    def _camera_pdf(self, d_from_camera):
+        """The pinhole's density of a camera ray's direction over the whole film, per sr: ``1 / (A cos^3)``
+        inside the frustum (``A``: the image plane's area at unit distance), 0 outside."""
+        mi, dr = self.mi, self.dr
+        T = self.sensor.world_transform()
+        fx = np.radians(float(np.ravel(np.array(mi.traverse(self.sensor)["x_fov"]))[0]))
+        W, H = self.size
+        tx, ty = float(np.tan(0.5 * fx)), float(np.tan(0.5 * fx) * H / W)  # Python floats: a numpy scalar would promote to Float64
+        fwd, right, up = (T @ mi.Vector3f(*v) for v in ((0, 0, 1), (1, 0, 0), (0, 1, 0)))
+        c = dr.dot(d_from_camera, fwd)
+        inside = (c > 0) & (dr.abs(dr.dot(d_from_camera, right)) <= tx * c) & (dr.abs(dr.dot(d_from_camera, up)) <= ty * c)
+        return dr.select(inside, 1.0 / (4.0 * tx * ty * dr.maximum(c, 1e-12) ** 3), 0.0)
+
+    def _z_first(self, si, ray, active):
+        """``Z`` at a camera path's first vertex: 1 / the camera's area density of it (:mod:`.light_paths`)."""
+        dr = self.dr
+        d0 = self._camera_pdf(ray.d) * dr.abs(dr.dot(si.n, ray.d)) / dr.maximum(dr.square(si.t), 1e-30)
+        return dr.select(active & (d0 > 0), 1.0 / dr.maximum(d0, 1e-30), 0.0)
+
+    def _light_context(self, n_camera: int, g: int) -> dict:
+        return {"nc": float(n_camera), "nL": float(self.light_paths_total), "g": float(g)}
+
+    def _light_image(self, vp, gp, seed, lt):
+        from .light_paths import light_image
+
+        return light_image(self, vp, gp, seed, lt)
 
     def _nee(self, vp, si, bsdf_x, hit, M, xi, sub, ctx_x=None, mis=None):
         """Light from ``M`` of the ``K`` lit spots (systematic sample, offset ``xi``) leaving ``si`` toward ``-ray``.
@@ -426,13 +506,25 @@ class SplitEstimator:
             c = pw * f1 * fx * (scale / r2c)
             if mis is not None and mis[0] == "camera":  # this vertex was sampled from the last: balance against the ghost
                 p_cam = sel * mis[1]
-                p_ghost = mis[2] * b1.pdf(ctx_i, si1, si1.to_local(-wdir), ok) / r2c
+                l_spot = b1.pdf(ctx_i, si1, si1.to_local(-wdir), ok)
+                p_ghost = mis[2] * l_spot / r2c
                 p_ghost = dr.select(r2 > self.ghost_min_m ** 2, p_ghost, 0.0)  # the ghosts' domain (see _ghosts)
-                c *= p_cam / dr.maximum(p_cam + p_ghost, 1e-30)
+                p_light = 0.0
+                if mis[3] is not None:  # a light path: spot -> here -> the camera path back (light_paths)
+                    Z, gback, lt_scale, _ = mis[3]
+                    l_here = bsdf_x.pdf(ctx_x, self._facing(si, si.to_local(wdir)), si.wi, ok)
+                    p_light = p_cam * (lt_scale / M) * l_spot * (dr.dot(si.n, wdir) / r2c) * l_here * gback * Z
+                c *= _mis(p_cam, p_ghost, p_light)
             elif mis is not None:  # a ghost spot: the light sampled it; the camera could have, from here
                 p_cam = mis[1] * bsdf_x.pdf(ctx_x, si, si.to_local(wdir), ok) / r2c
                 p_ghost = sel * dr.gather(mi.Float, vp["q"], j)
-                c *= p_ghost / dr.maximum(p_cam + p_ghost, 1e-30)
+                p_light = 0.0
+                if mis[2] is not None:  # the same path from a light path: ghost -> here -> the camera path back
+                    Z, gback, lt_scale, deep_vertex = mis[2]
+                    l_ghost = b1.pdf(ctx_i, si1, si1.to_local(-wdir), ok)
+                    back = (bsdf_x.pdf(ctx_r, self._facing(si, si.to_local(wdir)), si.wi, ok) * gback) if deep_vertex else 1.0
+                    p_light = p_ghost * (lt_scale / M) * l_ghost * (dr.dot(si.n, wdir) / r2c) * back * Z
+                c *= _mis(p_ghost, p_cam, p_light)
             acc += dr.select(ok, c, 0.0)
             return m + 1, acc
 
@@ -491,7 +583,10 @@ class SplitEstimator:
             # is applied here (the direct dots got it from the film)
             from .optics import apply_psf
 
+            self.light_part = None
             img = img + apply_psf(self.gather(seed), self.r.camera.psf_sigma_px)
+            if self.light_part is not None:  # splatted through the film's filter, like the direct dots
+                img = img + self.light_part
         t2 = time.perf_counter()
         if self.residual:
             full = np.array(mi.render(self.r.scene, spp=spp, seed=int(seed)), np.float64)

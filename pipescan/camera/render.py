@@ -112,7 +112,7 @@ class DotRingRenderer:
                  subrays: int = 4096, gather: bool = True, camera_depth: int | None = None, deep_vpls: int = 8,
                  min_dist_m: float = 1e-3, true_spot_power: bool | None = None, glow_cache_px: int = 0,
                  glow_cache_paths: int | None = None, ghost_spots: int = 0,
-                 glossy_paths: int = 1):
+                 glossy_paths: int = 1, light_paths: int = 0):
         w = "renderer"
         require(isinstance(ring, RingHead), w, "ring", type(ring).__name__, "a pipescan.ringhead.RingHead")
         require(isinstance(spp, (int, np.integer)) and spp >= 1, w, "spp", spp, "an integer >= 1")
@@ -184,7 +184,8 @@ class DotRingRenderer:
 
             self._split = SplitEstimator(self, subrays=subrays, gather=gather, camera_depth=camera_depth,
                                          deep_vpls=deep_vpls, min_dist_m=min_dist_m, glow_cache_px=glow_cache_px,
-                                         glow_cache_paths=glow_cache_paths, ghosts=ghost_spots, glossy_paths=glossy_paths)
+                                         glow_cache_paths=glow_cache_paths, ghosts=ghost_spots, glossy_paths=glossy_paths,
+                                         light_paths=light_paths)
 
     # --- poses ------------------------------------------------------------------------------
     def _sensor_to_world(self, T_world_from_robot: np.ndarray) -> np.ndarray:
