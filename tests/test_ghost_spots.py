@@ -57,11 +57,11 @@ def test_ghosts_keep_the_mean(material, tmp_path):
 
 def test_ghosts_cut_the_glossy_background_noise(tmp_path):
     """Machined steel (GGX alpha 0.1), background render noise against the sensor's at the
-    metered exposure, without and with 16 ghosts a beam (measured 2026-12-24: 4.98 and 1.67; at
+    metered exposure, without and with 16 ghosts a beam, no light paths (measured 2026-12-24: 4.98 and 1.67; at
     320x240 with 127 dots 5.9 and 2.5). The rest is the middle vertex of a glossy chain, whose lobe
     neither strategy samples (docs/camera.md)."""
-    plain, cam, T = _renderer("machined_steel", tmp_path, glow_cache_px=0, ghost_spots=0)
-    ghost, _, _ = _renderer("machined_steel", tmp_path, glow_cache_px=0, ghost_spots=16)
+    plain, cam, T = _renderer("machined_steel", tmp_path, glow_cache_px=0, ghost_spots=0, light_paths=0)
+    ghost, _, _ = _renderer("machined_steel", tmp_path, glow_cache_px=0, ghost_spots=16, light_paths=0)
     a = render_noise(plain, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     b = render_noise(ghost, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     print("machined background ratio without / with ghosts:", a["ratio"], b["ratio"])
@@ -73,8 +73,8 @@ def test_glossy_paths_keep_the_mean_and_split_the_variance(tmp_path):
     times at 1/g of the weight (the first vertex's ghosts gathered once). Machined steel,
     background: the mean unchanged (4 seeds), the render noise down by about sqrt(g) (measured
     2026-12-24 at 320x240 with 127 dots: 2.18 at g = 1, 1.18 at g = 4)."""
-    one, cam, T = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64)
-    four, _, _ = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64, glossy_paths=4)
+    one, cam, T = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64, light_paths=0)
+    four, _, _ = _renderer("machined_steel", tmp_path, glow_cache_px=8, glow_cache_paths=64, glossy_paths=4, light_paths=0)
     assert four._split.glossy_paths == 4
     a, bg = _means(one, T, (1, 2, 3, 4))
     b, _ = _means(four, T, (1, 2, 3, 4))

@@ -129,12 +129,12 @@ def test_cache_keeps_the_mean(material, tmp_path):
 @pytest.mark.parametrize("material", ["lambertian_white", "pvc"])
 def test_cache_cuts_the_background_noise(material, tmp_path):
     """Background render noise against the sensor's (metered exposure), measured 2026-12-24 with
-    this scene (160x120, 32 dots, spacing 8 px, 1024 paths, ghost spots on in both): Lambertian white
+    this scene (160x120, 32 dots, spacing 8 px, 1024 paths, ghost spots on in both, no light paths): Lambertian white
     3.38 without the cache, 0.27 with it; PVC 1.15 and 0.26. The far wall at the image's centre,
     which sees the lit band at a small solid angle, is the cache's noisiest part. At 640x480 the
     split's defaults give 0.11 and 0.16 (benchmarks/accuracy_render_noise.py)."""
-    plain, cam, T = _renderer(material, tmp_path, glow_cache_px=0)
-    cached, _, _ = _renderer(material, tmp_path, glow_cache_px=8, glow_cache_paths=1024)
+    plain, cam, T = _renderer(material, tmp_path, glow_cache_px=0, light_paths=0)
+    cached, _, _ = _renderer(material, tmp_path, glow_cache_px=8, glow_cache_paths=1024, light_paths=0)
     a = render_noise(plain, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     b = render_noise(cached, cam, T, seeds=(1, 2), exposure_s="auto")["background"]
     print(material, "background ratio without / with the cache:", a["ratio"], b["ratio"])

@@ -38,6 +38,11 @@ wall, camera) and each part gets the estimator that suits it:
   spot's own lobe sampled to the wall (on a glossy wall the laser's specular reflection, a second
   bright spot) and gathered at the camera vertices, weighted against the camera path's own
   sampling of that segment by the balance heuristic (:meth:`SplitEstimator._nee`).
+* **light paths** (:mod:`.light_paths`, ``light_paths`` a pixel; 4 with the split): the lit
+  spots' light traced through the walls and joined to the camera, a third strategy for depths
+  >= 4, weighted against the camera's two by the balance heuristic (the camera walk carries the
+  light paths' density ratio ``Z``). They take the near-mirror chains whose last two lobes the
+  camera's strategies can only evaluate.
 
 Sum = an estimate of the same image as ``ptracer``, unbiased but for the clamp (and the glow
 cache's interpolation) (tests compare the
