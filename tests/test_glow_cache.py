@@ -93,7 +93,7 @@ def _renderer(material, tmp_path, **render):
     cfg = {"network": str(straight_spec(tmp_path, material)), "chord_tol_mm": 0.2, "seed": 5,
            "trajectory": {"start_m": 0.5, "max_frames": 1}, "ring_head": {"count": 32},
            "camera": {"width": 160, "height": 120, "fov_x_deg": 90}, "sensor": {"preset": "imx477"},
-           "render": {"estimator": "split"} | render}
+           "render": {"estimator": "split", "light_paths": 0} | render}  # light paths off unless a test asks (tests/test_light_paths.py)
     setup = prepare(cfg)
     backend.select_variant(*setup.backend)
     r, _ = build_sensors(setup)

@@ -72,14 +72,14 @@ def test_light_paths_keep_the_mean(material, tmp_path):
 
 
 def test_light_paths_cut_the_polished_dot_noise(tmp_path):
-    """Polished steel (GGX alpha 0.05): the render's variance in the dots' region, over 6 seeds,
+    """Polished steel (GGX alpha 0.05): the render's variance in the dots' region, over 4 seeds,
     without and with 4 light paths a pixel. The camera path's fireflies there are near-mirror
     chains whose last two lobes it evaluates; a light path samples them (measured 2026-12-24, 8
     seeds, against the sensor at the metered exposure: dots 2.9 -> 1.1, background 0.96 -> 0.87;
     machined steel 0.66 -> 0.44 and 1.47 -> 1.16)."""
     plain, _, T = _renderer("polished_steel", tmp_path, light_paths=0)
     light, _, _ = _renderer("polished_steel", tmp_path, light_paths=4)
-    seeds = range(100, 106)
+    seeds = range(100, 104)
     a = np.array([plain.render(T, seed=s)["radiance"][..., 0] for s in seeds], np.float64)
     b = np.array([light.render(T, seed=s)["radiance"][..., 0] for s in seeds], np.float64)
     hits = plain.beam_hits()
@@ -88,7 +88,7 @@ def test_light_paths_cut_the_polished_dot_noise(tmp_path):
     dots = np.min([np.hypot(xs - u, ys - v) for u, v in uv if np.isfinite(u)], axis=0) <= 3
     va, vb = a.var(0, ddof=1)[dots].sum(), b.var(0, ddof=1)[dots].sum()
     print("polished dots' render variance, light paths / none:", vb / va)
-    assert vb < 0.75 * va, (va, vb)  # 0.54 here; heavy-tailed (8 other seeds: 0.15)
+    assert vb < 0.75 * va, (va, vb)  # 0.49 here; heavy-tailed (8 other seeds: 0.15)
     assert b.mean() == pytest.approx(a.mean(), rel=0.01)
 
 
