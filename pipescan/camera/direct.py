@@ -66,6 +66,7 @@ DEFAULT_MIN_DIST_M = 1e-3  # VPL clamp: see docs/camera.md (bias measured <= 0.2
 DEFAULT_GHOST_SPOTS = 16  # ghost spots sampled a beam, a pool each pixel draws one from (render.ghost_spots)
 DEFAULT_GHOST_MIN_M = 10e-3  # ghost spots nearer their own spot are left to the camera paths (both strategies then meet a 1/r^2)
 DEFAULT_LIGHT_PATHS = 4  # light paths a pixel with render.estimator: split (render.light_paths; .light_paths): 640x480 polished background 3.9 -> 2.8 at 1, 1.8 at 4
+FIRST_GHOSTS = 32  # beams whose ghosts the first vertex gathers (systematic sample): 640x480 machined 45 -> 41 s a frame, noise +1 % (127: every beam)
 CAMERA_DEPTH_UNBOUNDED = 8  # camera-side paths for max_depth -1; ptracer keeps the longer ones
 
 
@@ -163,6 +164,7 @@ class SplitEstimator:
             raise ConfigError(w, "ghosts", ghosts, "an integer >= 0 (ghost spots sampled a beam; 0 = none)")
         self.ghosts = int(ghosts)
         self.ghost_min_m = DEFAULT_GHOST_MIN_M
+        self.first_ghosts = self.K if FIRST_GHOSTS is None else min(self.K, FIRST_GHOSTS)  # beams whose ghosts the first vertex gathers
         if isinstance(glossy_paths, bool) or not isinstance(glossy_paths, (int, np.integer)) or glossy_paths < 1:
             raise ConfigError(w, "glossy_paths", glossy_paths, "an integer >= 1 (continuations of each pixel's path past its first glossy vertex)")
         self.glossy_paths = int(glossy_paths)
@@ -294,8 +296,8 @@ class SplitEstimator:
             done = None
             if gp is not None and g > 1:  # the first vertex's ghosts do not depend on the continuation: once
                 lt0 = None if lt is None else (self._z_first(si, ray, active), None, lt["nL"] / lt["nc"], False)
-                acc = self._ghosts_at(gp, si, ray, beta, active, self.K, ctx, rng, acc, lt_rec=lt0)
-                done = self.K
+                acc = self._ghosts_at(gp, si, ray, beta, active, self.first_ghosts, ctx, rng, acc, lt_rec=lt0)
+                done = self.first_ghosts
             for _ in range(g):
                 acc = self._walk(vp, si, ray, beta / g, active, self.split_depth - 2, rng, acc, first_M=0, first_ctx=ctx, gp=gp,
                                  first_ghosts_done=done, lt=lt)
@@ -404,7 +406,7 @@ class SplitEstimator:
                 break
             Mg = 0
             if gp is not None:
-                Mg = (self.K if first_ghost_M is None else first_ghost_M) if vertex == 0 else deep
+                Mg = (self.first_ghosts if first_ghost_M is None else first_ghost_M) if vertex == 0 else deep
                 Mg = min(Mg, self.K)
             Mg_mis = Mg  # the ghosts' selection at this vertex, for the next vertex's weights
             if vertex == 0 and first_ghosts_done is not None:  # gathered by the caller, once for every continuation

@@ -113,7 +113,7 @@ def light_image(split, vp, gp, seed: int, lt: dict) -> np.ndarray:
             c_cam = bsdf.pdf(ctx_cam_r, split._facing(si, wc), si.wi, okc)
             common = nc * d0 * c_cam * gback * Y / nL  # p1 / p3 without g M
             p1 = g * deep * common
-            p2 = nc * K * d0 * inv_l1G / nL if m == 2 else g * deep * common * ghost_fac  # the first vertex gathers every beam's ghost, once
+            p2 = nc * split.first_ghosts * d0 * inv_l1G / nL if m == 2 else g * deep * common * ghost_fac  # the first vertex's ghosts: gathered once
             p2 = dr.select(ghost_domain, p2, 0.0)
             w3 = 1.0 / (1.0 + p1 + p2)
             w3 = dr.select(dr.isnan(w3), 0.0, w3)  # 0 * inf where a density ratio overflowed
