@@ -264,7 +264,10 @@ class SplitEstimator:
 
         With a glow cache (:mod:`.glow_cache`) the light that reaches the first vertex's diffuse
         lobe after a bounce (depths >= 4) is read from the cache instead; the path then samples
-        only the other lobes (glossy, specular)."""
+        only the other lobes (glossy, specular).
+
+        With light paths (:mod:`.light_paths`) their image is left in ``self.light_part`` (film
+        layout, through the film's filter already); :meth:`render` adds it beside the direct dots."""
         mi, dr = self.mi, self.dr
         scene, sensor = self.r.scene, self.sensor
         W, H = self.size
