@@ -439,6 +439,18 @@ class SplitEstimator:
                         None if lt is None else (Z, gback, lt["nL"] / (lt["nc"] * lt["g"]), True))
         return acc
 
+    def _spot_records(self, vp, j):
+        """Records ``j`` of a spot set (:meth:`_vpls`, :meth:`_ghosts`) as a surface interaction facing
+        its light, with its BSDF and the power that reaches it."""
+        mi, dr = self.mi, self.dr
+        si1 = dr.zeros(mi.SurfaceInteraction3f, dr.width(j))
+        si1.p = dr.gather(mi.Point3f, vp["p"], j)
+        si1.n = dr.gather(mi.Normal3f, vp["n"], j)
+        si1.sh_frame = mi.Frame3f(si1.n)
+        si1.uv = dr.gather(mi.Point2f, vp["uv"], j)
+        si1.wi = si1.sh_frame.to_local(dr.gather(mi.Vector3f, vp["wi"], j))
+        return si1, dr.gather(mi.BSDFPtr, vp["bsdf"], j), dr.gather(mi.Spectrum, vp["w"], j)
+
     def _facing(self, si, wi_local):
         """A copy of ``si`` whose incident direction is ``wi_local`` (for a BSDF density the other way round)."""
         mi, dr = self.mi, self.dr
@@ -495,16 +507,9 @@ class SplitEstimator:
         def body(m, acc):
             k = mi.UInt32(dr.minimum(dr.floor((mi.Float(m) + xi) * scale), K - 1))
             j = k * S + sub
-            p1 = dr.gather(mi.Point3f, vp["p"], j)
-            n1 = dr.gather(mi.Normal3f, vp["n"], j)
-            si1 = dr.zeros(mi.SurfaceInteraction3f)
-            si1.p, si1.n = p1, n1
-            si1.sh_frame = mi.Frame3f(n1)
-            si1.uv = dr.gather(mi.Point2f, vp["uv"], j)
-            si1.wi = si1.sh_frame.to_local(dr.gather(mi.Vector3f, vp["wi"], j))
+            si1, b1, pw = self._spot_records(vp, j)
             si1.wavelengths = si.wavelengths
-            b1 = dr.gather(mi.BSDFPtr, vp["bsdf"], j)
-            pw = dr.gather(mi.Spectrum, vp["w"], j)
+            p1, n1 = si1.p, si1.n
             d = p1 - si.p
             r2 = dr.squared_norm(d)
             wdir = d * dr.rsqrt(r2)
@@ -554,14 +559,7 @@ class SplitEstimator:
         rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x6AC])
         j = _u32(mi, (np.repeat(np.arange(K), N) * S + rng.integers(0, S, K * N)).astype(np.uint32))
         f32 = lambda a: _f32(mi, a)
-        si1 = dr.zeros(mi.SurfaceInteraction3f, K * N)
-        si1.p = dr.gather(mi.Point3f, vp["p"], j)
-        si1.n = dr.gather(mi.Normal3f, vp["n"], j)
-        si1.sh_frame = mi.Frame3f(si1.n)
-        si1.uv = dr.gather(mi.Point2f, vp["uv"], j)
-        si1.wi = si1.sh_frame.to_local(dr.gather(mi.Vector3f, vp["wi"], j))
-        b1 = dr.gather(mi.BSDFPtr, vp["bsdf"], j)
-        pw = dr.gather(mi.Spectrum, vp["w"], j)
+        si1, b1, pw = self._spot_records(vp, j)
         ctx_i = mi.BSDFContext(mi.TransportMode.Importance)
         ok = dr.any(pw != 0)
         bs, bw = b1.sample(ctx_i, si1, f32(rng.random(K * N)), mi.Point2f(f32(rng.random(K * N)), f32(rng.random(K * N))), ok)
