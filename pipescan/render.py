@@ -179,7 +179,7 @@ class RunSetup:
     backend: tuple = (None, "rgb")
 
 
-def _split_options(r: dict) -> None:
+def _split_options(r: dict, camera_model: str = "pinhole") -> None:
     """The split estimator's ``render`` keys, checked and filled in: ``glow_cache_px`` (``auto``, its
     default: one cache point every 1/20 of the image's width; 0 = none), ``glow_cache_paths``
     (pipescan.camera.glow_cache), ``ghost_spots``, ``glossy_paths`` (pipescan.camera.direct) and ``light_paths``
@@ -200,7 +200,10 @@ def _split_options(r: dict) -> None:
     check_paths(r.setdefault("glow_cache_paths", DEFAULT_PATHS))
     _int("render", "ghost_spots", r.setdefault("ghost_spots", DEFAULT_GHOST_SPOTS), 0)
     _int("render", "glossy_paths", r.setdefault("glossy_paths", 1), 1)
-    _int("render", "light_paths", r.setdefault("light_paths", DEFAULT_LIGHT_PATHS), 0)
+    # light paths need the pinhole's density of the first vertex: off by default with a thin lens
+    lp = _int("render", "light_paths", r.setdefault("light_paths", DEFAULT_LIGHT_PATHS if camera_model == "pinhole" else 0), 0)
+    if lp and camera_model != "pinhole":
+        raise ConfigError("render", "light_paths", lp, f"0 with camera.model {camera_model!r} (the light paths' weights need the pinhole's direction density)")
 
 
 def _int(where, field, v, lo):
@@ -292,7 +295,7 @@ def prepare(cfg: dict) -> RunSetup:
         _cap("render", "spp", r["spp"], "max_spp", lim)
         if isinstance(r["max_depth"], bool) or not isinstance(r["max_depth"], int) or not (r["max_depth"] == -1 or r["max_depth"] >= 2):
             raise ConfigError("render", "max_depth", r["max_depth"], "-1 (unbounded) or an integer >= 2")
-        _split_options(r)
+        _split_options(r, (cfg.get("camera") or {}).get("model", "pinhole"))
         setup.render = r
         from .camera.sensor import SensorConfig
 

@@ -103,15 +103,18 @@ def test_bad_light_path_settings_are_named(render, tmp_path):
 
 
 def test_light_paths_refuse_a_thin_lens(tmp_path):
-    """The weights need the pinhole's density of the first vertex; a thin lens is refused by name."""
+    """The weights need the pinhole's density of the first vertex: with a thin lens the split's
+    default turns them off, and asking for them is refused by name before anything is written."""
     from pipescan import backend
     from pipescan.render import build_sensors, prepare
 
     cfg = {"network": str(straight_spec(tmp_path, "lambertian_grey")), "ring_head": {"count": 8},
-           "camera": {"width": 32, "height": 24, "model": "thinlens"},
-           "render": {"estimator": "split", "light_paths": 1}}
+           "camera": {"width": 32, "height": 24, "model": "thinlens"}, "render": {"estimator": "split"}}
     setup = prepare(cfg)
+    assert setup.render["light_paths"] == 0
     backend.select_variant(*setup.backend)
+    r, _ = build_sensors(setup)
+    assert r._split.light_paths == 0
     with pytest.raises(ConfigError) as e:
-        build_sensors(setup)
-    assert "light_paths" in str(e.value) and "thin-lens" in str(e.value)
+        prepare(cfg | {"render": {"estimator": "split", "light_paths": 1}})
+    assert "light_paths" in str(e.value) and "thinlens" in str(e.value)
