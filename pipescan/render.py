@@ -905,6 +905,7 @@ def main(argv=None) -> int:
         # A last resort: every known bad input has a check of its own that names the field.
         print(f"error: invalid config ({type(exc).__name__}): {_short(str(exc), 300)}", file=sys.stderr)
         return 2
+    fresh = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
         lock = DatasetLock(out).acquire()
@@ -924,7 +925,14 @@ def main(argv=None) -> int:
                                   "resume with the same config and --set options")
         except ConfigError as exc:
             return _error(exc, "refused")
-        stats = run(setup, out, progress=not args.quiet, overwrite=args.overwrite, resume=args.resume, locked=True)
+        try:
+            stats = run(setup, out, progress=not args.quiet, overwrite=args.overwrite, resume=args.resume, locked=True)
+        except ConfigError as exc:  # found while building the sensors (a check that needs the scene)
+            lock.release()
+            if fresh and [p.name for p in out.iterdir()] == [lock.path.name]:  # only this run's lock: leave nothing
+                lock.path.unlink()
+                out.rmdir()
+            return _error(exc)
     if stats["skipped"]:
         print(f"resumed {out}: {stats['skipped']} frames were complete, rendered {stats['rendered']}", file=sys.stderr)
     print(f"rendered {stats['frames']} frames into {out} (load {stats['load_s']:.2f} s, first frame "

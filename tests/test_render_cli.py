@@ -115,6 +115,9 @@ BAD = [
     (["seed=true"], "seed"),
     (["trajectory.max_frames=2.5"], "max_frames"),
     (["tof.firing.slots=-1"], "firing.slots"),
+    (["render.estimator=split", "camera.model=thinlens", "render.light_paths=2"], "light_paths"),
+    # found only while the sensors are built (the split estimator's scene checks): still exit 2, nothing left
+    (["render.estimator=split", "led.enabled=true"], "estimator"),
 ]
 
 
