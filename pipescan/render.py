@@ -76,6 +76,7 @@ LIMITS = {
     "max_frames": 100_000,          # frames in one run
     "max_spp": 4096,                # camera samples per pixel
 }
+DEFAULT_RUN_SPP = "auto"  # render.spp: converged frames (pipescan.camera.converge); a number = that many samples, no check
 AUTO_EXPOSURE_FIELDS = ("auto_exposure_target", "auto_exposure_min_s", "auto_exposure_max_s", "auto_exposure_clip_frac")
 EXPOSURE_FILE = "exposure.json"  # the exposure a run with camera.exposure_s: auto chose
 BYTES_PER_PIXEL = 64  # a rough peak: radiance, film, PSF and sensor buffers in float32/float64
@@ -177,6 +178,34 @@ class RunSetup:
     sensor: object | None = None
     tof: object | None = None
     backend: tuple = (None, "rgb")
+
+
+def default_estimator(cfg: dict) -> str:
+    """The estimator a converged run (``render.spp: auto``) uses when the config names none: the
+    split (pipescan.camera.direct; 30x ptracer's cost a sample, 50-1000x less variance on the shipped
+    walls), except where it does not apply (a spectral variant, or the LED ring on): ptracer."""
+    mode = (cfg.get("backend") or {}).get("mode", "rgb")
+    led = (cfg.get("led") or {}).get("enabled", False)
+    return "split" if mode in ("rgb", "mono") and led is not True else "ptracer"
+
+
+def _spp_options(r: dict, lim: dict) -> None:
+    """``render.spp``: an integer, or ``auto`` (pipescan.camera.converge: passes until the render
+    noise is ``noise_target`` of the sensor's, at most ``max_passes``; both filled in, and refused
+    with a fixed spp)."""
+    from .camera.converge import DEFAULT_MAX_PASSES, DEFAULT_NOISE_TARGET, check_options
+
+    if r["spp"] == "auto":
+        r["noise_target"], r["max_passes"] = check_options(r.setdefault("noise_target", DEFAULT_NOISE_TARGET),
+                                                           r.setdefault("max_passes", DEFAULT_MAX_PASSES))
+        _cap("render", "max_passes", r["max_passes"], "max_spp", lim)
+        return
+    if isinstance(r["spp"], bool) or not isinstance(r["spp"], int) or r["spp"] < 1:
+        raise ConfigError("render", "spp", r["spp"], "an integer >= 1, or 'auto' (passes until the render noise is below the sensor's)")
+    _cap("render", "spp", r["spp"], "max_spp", lim)
+    for key in ("noise_target", "max_passes"):
+        if key in r:
+            raise ConfigError("render", key, r[key], "set only with render.spp: auto")
 
 
 def _split_options(r: dict, camera_model: str = "pinhole") -> None:
@@ -282,17 +311,19 @@ def prepare(cfg: dict) -> RunSetup:
     else:
         from .camera import lasers as L
         from .camera import optics as O
-        from .camera.render import DEFAULT_MAX_DEPTH, DEFAULT_SPP, ESTIMATORS, INTEGRATORS
+        from .camera.render import DEFAULT_MAX_DEPTH, ESTIMATORS, INTEGRATORS
         from .camera.sensor import load_sensor_preset
 
-        r = {"spp": DEFAULT_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
-        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots", "glossy_paths", "light_paths"})
+        r = {"spp": DEFAULT_RUN_SPP, "max_depth": DEFAULT_MAX_DEPTH, "integrator": "ptracer"} | dict(cfg.get("render") or {})
+        if r["spp"] == "auto" and "estimator" not in r:  # converged by default: the split where it applies
+            r["estimator"] = default_estimator(cfg)
+        check_keys("render", r, {"spp", "max_depth", "integrator", "estimator", "glow_cache_px", "glow_cache_paths", "ghost_spots",
+                                 "glossy_paths", "light_paths", "noise_target", "max_passes"})
         if r["integrator"] not in INTEGRATORS:
             raise ConfigError("render", "integrator", r["integrator"], f"one of {INTEGRATORS}")
         if r.get("estimator", "ptracer") not in ESTIMATORS:
             raise ConfigError("render", "estimator", r["estimator"], f"one of {ESTIMATORS}")
-        _int("render", "spp", r["spp"], 1)
-        _cap("render", "spp", r["spp"], "max_spp", lim)
+        _spp_options(r, lim)
         if isinstance(r["max_depth"], bool) or not isinstance(r["max_depth"], int) or not (r["max_depth"] == -1 or r["max_depth"] >= 2):
             raise ConfigError("render", "max_depth", r["max_depth"], "-1 (unbounded) or an integer >= 2")
         _split_options(r, (cfg.get("camera") or {}).get("model", "pinhole"))
@@ -606,7 +637,10 @@ def build_sensors(setup: RunSetup):
 
         mode = setup.backend[1]
         shapes = mitsuba_shapes(net, "rgb_laser" if mode == "rgb" else mode, setup.laser.wavelength_nm)
-        renderer = DotRingRenderer(shapes, setup.ring, setup.laser, setup.camera, led=setup.led, **setup.render)
+        # spp auto: the renderer draws one sample a pass; the frame loop runs the passes (render_converged)
+        opts = {k: v for k, v in setup.render.items() if k not in ("noise_target", "max_passes")}
+        renderer = DotRingRenderer(shapes, setup.ring, setup.laser, setup.camera, led=setup.led,
+                                   **(opts | ({"spp": 1} if opts["spp"] == "auto" else {})))
     if setup.tof is not None:
         import mitsuba as mi
 
@@ -792,7 +826,15 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
             # the camera's true pose draws the image; the detectors get the nominal one
             T_rc_true, T_rc_nominal = camera_extrinsics(setup.camera, net, s, T, setup.trajectory)
             seed_k = child_int(setup.seed, "render", k)
-            img = renderer.render(T, seed=seed_k, T_robot_from_camera=T_rc_true)
+            if setup.render["spp"] == "auto":  # passes until the render noise is below the sensor's
+                from .camera.converge import render_converged
+
+                first = meter is not None  # the first frame of an auto exposure: meter each pass's mean
+                img = render_converged(renderer, setup.sensor, seed_k,
+                                       (lambda m: auto_exposure_for(setup, m)["exposure_s"]) if first else None,
+                                       setup.render["noise_target"], setup.render["max_passes"], T, T_rc_true)
+            else:
+                img = renderer.render(T, seed=seed_k, T_robot_from_camera=T_rc_true)
             img["meta"]["T_robot_from_camera"] = T_rc_nominal
             img["meta"]["T_robot_from_camera_true"] = T_rc_true
             # In spectral variants Mitsuba's film is sRGB; the renderer converts the laser band back.

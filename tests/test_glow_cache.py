@@ -153,7 +153,7 @@ def test_auto_spacing_and_no_diffuse_lobe(tmp_path):
 # --- the config ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("render,field", [
     ({"estimator": "ptracer", "glow_cache_px": 8}, "glow_cache_px"),
-    ({"glow_cache_paths": 64}, "glow_cache_paths"),  # ptracer (the default estimator)
+    ({"spp": 2, "glow_cache_paths": 64}, "glow_cache_paths"),  # ptracer (the default estimator with a fixed spp)
     ({"estimator": "split", "glow_cache_px": -1}, "glow_cache_px"),
     ({"estimator": "split", "glow_cache_px": True}, "glow_cache_px"),
     ({"estimator": "split", "glow_cache_px": "fine"}, "glow_cache_px"),

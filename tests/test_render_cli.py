@@ -116,6 +116,12 @@ BAD = [
     (["trajectory.max_frames=2.5"], "max_frames"),
     (["tof.firing.slots=-1"], "firing.slots"),
     (["render.estimator=split", "camera.model=thinlens", "render.light_paths=2"], "light_paths"),
+    (["render.spp=fast"], "spp"),
+    (["render.noise_target=0", "render.spp=auto"], "noise_target"),
+    (["render.noise_target=1.5", "render.spp=auto"], "noise_target"),
+    (["render.max_passes=1", "render.spp=auto"], "max_passes"),
+    (["render.max_passes=100000", "render.spp=auto"], "max_passes"),  # above limits.max_spp
+    (["render.noise_target=0.2"], "noise_target"),  # only with spp auto (the quickstart fixes spp 1)
     # found only while the sensors are built (the split estimator's scene checks): still exit 2, nothing left
     (["render.estimator=split", "led.enabled=true"], "estimator"),
 ]

@@ -50,8 +50,8 @@ def _renderer(material, tmp_path, spp=None, estimator=None):
 
 
 @pytest.fixture(scope="module")
-def mill(tmp_path_factory):
-    return _renderer("mill_scale_steel", tmp_path_factory.mktemp("mill"))
+def mill(tmp_path_factory):  # light tracing at a fixed spp: the preview quality (render.spp: N)
+    return _renderer("mill_scale_steel", tmp_path_factory.mktemp("mill"), spp=1, estimator="ptracer")
 
 
 def test_same_seed_gives_no_render_noise(mill):
@@ -72,20 +72,62 @@ def test_dot_noise_is_monte_carlo_variance(mill, mill_noise):
     dot gets: the emitter is drawn at random for every path), not a feature of the light."""
     a, b = mill_noise[1]["dots"]["ratio"], mill_noise[4]["dots"]["ratio"]
     assert b / a == pytest.approx(0.5, rel=0.3), (a, b)
-    assert mill_noise[1]["spp"] == mill[0].spp == 1  # the default
+    assert mill_noise[1]["spp"] == mill[0].spp == 1
 
 
 # Measured with this scene (2026-12-17, before the spot-power fix), render sigma / sensor sigma,
-# dots / background: mill scale 2.4 / 6.9 at spp 1 (the default), 1.0 / 3.4 at spp 4; polished steel
-# 7.7 / 33 and 2.0 / 35 (its background fireflies do not fall with spp); with true_spot_power,
-# ptracer 1 spp: mill 2.8 / 8.6, polished 9.3 / 28. At 640x480 see docs/camera.md. The goal is <= 1/3; the
-# split estimator (below) meets it on five of the seven materials at 640x480 but costs ~100x the time,
-# so the default stays ptracer.
-@pytest.mark.xfail(strict=True, reason="finding: the default render (ptracer, 1 spp) is 3-300x noisier "
-                   "than the sensor, worst in the background of polished steel; docs/camera.md")
-def test_default_render_noise_is_3x_below_the_sensor(mill_noise):
+# dots / background: mill scale 2.4 / 6.9 at spp 1, 1.0 / 3.4 at spp 4; polished steel 7.7 / 33 and
+# 2.0 / 35 (its background fireflies do not fall with spp); with true_spot_power, ptracer 1 spp: mill
+# 2.8 / 8.6, polished 9.3 / 28. So a fixed 1 spp of light tracing is a preview, not the default.
+def test_preview_render_is_far_noisier_than_the_sensor(mill_noise):
     m = mill_noise[1]
-    assert m["dots"]["ratio"] <= 1 / 3 and m["background"]["ratio"] <= 1 / 3, m
+    assert m["dots"]["ratio"] > 1 and m["background"]["ratio"] > 3, m
+
+
+@pytest.mark.xdist_group("default_converged")
+@pytest.mark.parametrize("material", ["polished_steel"])
+def test_default_run_is_3x_below_the_sensor(material, tmp_path):
+    """The default quality (no render section: render.spp auto, the split estimator) through
+    ``pipescan.render.run``, as a user runs it: the frame records converged noise <= 1/3 of the
+    sensor's in the dots and the background, and two runs from different seeds differ by no
+    more than that (the independent measurement, 25 % slack for the estimate). Polished steel
+    is the hardest wall (one split render: 0.21 / 1.2 of the sensor here, 8-24 passes)."""
+    import json
+
+    from pipescan.camera.converge import dot_regions, noise_ratios
+    from pipescan.render import build_sensors, prepare, read_radiance, run
+
+    spec = straight_spec(tmp_path, material)
+    rad, conv = [], []
+    for seed in (1, 2):
+        cfg = {"network": str(spec), "chord_tol_mm": 0.2, "seed": seed, "trajectory": {"start_m": 0.5, "max_frames": 1},
+               "ring_head": {"count": 32}, "camera": {"width": 160, "height": 120, "fov_x_deg": 90},
+               "sensor": {"preset": "imx477"}}
+        out = tmp_path / f"run{seed}"
+        run(prepare(cfg), out, progress=False)
+        meta = json.loads((out / "frames" / "frame_00000.json").read_text())["camera"]
+        assert meta["estimator"] == "split" and meta["spp"] == meta["convergence"]["passes"] >= 2
+        conv.append(meta["convergence"])
+        rad.append(read_radiance(out / "frames" / "cam_00000.exr")[..., 0].astype(np.float64))
+    for c in conv:
+        assert c["converged"] and c["dots"]["ratio"] <= 1 / 3 and c["background"]["ratio"] <= 1 / 3, c
+    setup = prepare(cfg)
+    assert setup.render["spp"] == "auto" and setup.render["noise_target"] == pytest.approx(1 / 3)
+    from pipescan import backend
+
+    backend.select_variant(*setup.backend)
+    r, _ = build_sensors(setup)
+    r.set_pose(next(iter(frames_of(setup)))[2])
+    g = dn_per_radiance(setup.sensor, r.camera.f_number, r.laser.wavelength_nm * 1e-9)
+    a, b = rad
+    ind = noise_ratios(0.5 * (a + b), 0.5 * ((a - b) * g) ** 2, r, setup.sensor, dot_regions(r, a.shape))
+    assert ind["dots"]["ratio"] <= 1.25 / 3 and ind["background"]["ratio"] <= 1.25 / 3, ind
+
+
+def frames_of(setup):
+    from pipescan.trajectory import frames
+
+    return frames(setup.network, setup.trajectory)
 
 
 # --- the split estimator (render.estimator: split; pipescan/camera/direct.py) -------------------------

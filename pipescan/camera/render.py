@@ -467,29 +467,13 @@ def render_noise(renderer: "DotRingRenderer", sensor, pose=None, seeds=(1, 2), s
         import dataclasses
 
         sensor = dataclasses.replace(sensor, exposure_s=float(exposure_s))
+    from .converge import dot_regions, noise_ratios
+
     g = dn_per_radiance(sensor, f, lam)
     # the sensor clips at its full well: a pixel saturated in the mean shows neither noise
     sat_dn = sensor.total_gain_dn_per_e * sensor.full_well_e
-    Ad, Bd = np.minimum(A * g, sat_dn), np.minimum(B * g, sat_dn)
-    var_r = 0.5 * (Ad - Bd) ** 2
-    s_sens = sensor_temporal_sigma_dn(0.5 * (A + B), sensor, f, lam)
-    unsat = 0.5 * (A + B) * g < sat_dn
-    hits = renderer.beam_hits()
-    uv = renderer.project(hits["points"][hits["valid"]])
-    h, w = A.shape
-    ys, xs = np.mgrid[0:h, 0:w]
-    dmin = np.full((h, w), np.inf)
-    for u, v in uv:  # 127 dots: a few ms
-        if np.isfinite(u):
-            np.minimum(dmin, np.hypot(xs - u, ys - v), out=dmin)
+    var_r = 0.5 * (np.minimum(A * g, sat_dn) - np.minimum(B * g, sat_dn)) ** 2
+    regions = dot_regions(renderer, A.shape, dot_radius_px, guard_px)
     out = {"spp": spp, "seconds_per_frame": dt, "seeds": tuple(int(s) for s in seeds[:2]), "exposure_s": float(sensor.exposure_s)}
-    for name, m0 in (("dots", dmin <= dot_radius_px), ("background", dmin > guard_px)):
-        m = m0 & unsat
-        rr = np.sqrt(var_r[m])
-        ss = s_sens[m]
-        out[name] = {"pixels": int(m.sum()), "saturated_pixels": int((m0 & ~unsat).sum()), "render_sigma_dn": float(np.sqrt(np.mean(rr ** 2))),
-                     "sensor_sigma_dn": float(np.sqrt(np.mean(ss ** 2))),
-                     "ratio": float(np.sqrt(np.mean(rr ** 2)) / np.sqrt(np.mean(ss ** 2))),
-                     "ratio_p999": float(np.percentile(rr / ss, 99.9)) if m.any() else float("nan"),
-                     "mean_signal_dn": float(np.mean(0.5 * (A + B)[m]) * g)}
+    out.update(noise_ratios(0.5 * (A + B), var_r, renderer, sensor, regions))
     return out
