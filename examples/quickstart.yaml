@@ -25,7 +25,7 @@ laser:
   wavelength_nm: 650
   power_mW: 1.0
 render:
-  spp: 1
+  spp: 1                    # the preview: 1 light-traced sample; leave spp out (auto) for converged frames, ~10 s a frame here
   max_depth: 6
 sensor:
   preset: imx477

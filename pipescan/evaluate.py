@@ -364,6 +364,25 @@ def check_detector_params(detectors, params: dict | None, pose_average_m: float 
     return params
 
 
+def render_quality(views) -> dict | None:
+    """How the datasets' camera frames were rendered: ``mode`` ``converged`` (``render.spp: auto``,
+    with the frames converged, the passes and the worst render/sensor noise ratios the frames
+    recorded) or ``fixed`` (a number of samples: a preview whose noise nobody checked); None
+    without a camera."""
+    frames = [f.camera.meta for v in views for f in v.frames if f.camera is not None and f.camera.meta.get("spp") is not None]
+    if not frames:
+        return None
+    conv = [m["convergence"] for m in frames if m.get("convergence")]
+    est = sorted({str(m.get("estimator")) for m in frames})
+    if not conv:
+        return {"mode": "fixed", "frames": len(frames), "spp": sorted({int(m["spp"]) for m in frames}), "estimator": est}
+    passes = [c["passes"] for c in conv]
+    return {"mode": "converged", "frames": len(conv), "converged": sum(bool(c["converged"]) for c in conv),
+            "target": max(c["target"] for c in conv), "passes_min": min(passes), "passes_median": float(np.median(passes)),
+            "passes_max": max(passes), "worst_dots": max(c["dots"]["ratio"] for c in conv),
+            "worst_background": max(c["background"]["ratio"] for c in conv), "estimator": est}
+
+
 def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int = MAX_CALIBRATION_FRAMES,
              allow_incomplete: bool = False, pose_hold: bool = True, detector_params: dict | None = None,
              pose_average_m: float = 0.0, reference_bore_mm: float | None = None) -> dict:
@@ -398,6 +417,7 @@ def evaluate(datasets, detectors, calibrate_on=None, max_calibration_frames: int
         "scoring_rule": "truth = the first feature any of the sensor's rays reaches (else straight); "
                         "no-data and unscorable frames apart; sides without 'front'; diameter on straight-truth frames",
         "detectors": runs[0],
+        "render_quality": render_quality(views),
         "evaluation_s": time.perf_counter() - t0,
     }
     if len(runs) > 1:

@@ -22,7 +22,7 @@ writer at a time holds the folder's lock (see docs/render.md). Sections of the c
     camera: {distance_behind_ring_m: 0.15, exposure_s: 0.033, ...}  # optics.CameraConfig; omit for none
     laser: {power_mW: 1, divergence_mrad: 1}         # pipescan.camera.lasers.LaserConfig
     led: {enabled: false}                            # pipescan.camera.lasers.LedRingConfig
-    render: {spp: 2, max_depth: 8, integrator: ptracer}
+    render: {spp: auto, noise_target: 0.333, max_passes: 64}  # converged (default); {spp: 1}: a preview
     sensor: {preset: imx477}                         # preset name or file, plus field overrides
     tof: {preset: vl53l4cd}                          # omit for no ToF ring
     limits: {max_pixels: 16777216, ...}              # resource caps (LIMITS), overridable
@@ -38,6 +38,12 @@ the manifest's ``exposure``; ``--resume`` reads it back (bit for bit) instead of
 when the file is gone but frame 0 is complete, meters frame 0's EXR again (the same float32
 radiance). Frames record the number (``camera.exposure_s``, ``camera.sensor.exposure_s``), never
 ``auto``; the config hash keeps ``auto``. See docs/camera.md.
+
+Quality: by default (``render.spp: auto``) each frame is rendered in passes until its Monte Carlo
+noise is ``render.noise_target`` of the sensor's temporal noise in the dots and the background
+(:mod:`pipescan.camera.converge`; the split estimator unless the run cannot use it); each frame
+records its passes and noise (``camera.convergence``, ``frames.parquet``). A number of ``spp``
+renders that many samples with no check: a preview.
 
 Any key can be overridden on the command line: ``--set camera.distance_behind_ring_m=0.3``.
 Per-frame seeds are derived from the run seed with ``numpy.random.SeedSequence`` (frame index as
@@ -830,9 +836,15 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
                 from .camera.converge import render_converged
 
                 first = meter is not None  # the first frame of an auto exposure: meter each pass's mean
+
+                def on_pass(n, ratios, s=s):  # a converged frame can take minutes: show its passes
+                    if bar is not None:
+                        bar.set_postfix_str(f"s={s:.3f} m, pass {n}: render/sensor noise {ratios['dots']['ratio']:.2f} dots, "
+                                            f"{ratios['background']['ratio']:.2f} background")
+
                 img = render_converged(renderer, setup.sensor, seed_k,
                                        (lambda m: auto_exposure_for(setup, m)["exposure_s"]) if first else None,
-                                       setup.render["noise_target"], setup.render["max_passes"], T, T_rc_true)
+                                       setup.render["noise_target"], setup.render["max_passes"], T, T_rc_true, on_pass)
             else:
                 img = renderer.render(T, seed=seed_k, T_robot_from_camera=T_rc_true)
             img["meta"]["T_robot_from_camera"] = T_rc_nominal
@@ -897,7 +909,10 @@ def _frame_loop(setup, fdir, frame_list, done, renderer, tof_sim, progress, chas
             bar.set_postfix_str(f"s={s:.3f} m", refresh=False)
             bar.update(1)
         else:
-            log.info("frame %d/%d  s=%.3f m  %.2f s", k + 1, len(frame_list), s, times[-1])
+            conv = (meta.get("camera") or {}).get("convergence")
+            log.info("frame %d/%d  s=%.3f m  %.2f s%s", k + 1, len(frame_list), s, times[-1],
+                     "" if not conv else f"  {conv['passes']} passes, render/sensor noise {conv['dots']['ratio']:.2f} dots, "
+                     f"{conv['background']['ratio']:.2f} background")
     if bar is not None:
         bar.close()
     return {"frames": len(frame_list), "rendered": len(times), "skipped": len(done),

@@ -165,12 +165,24 @@ def _diam(de) -> str:
     return "-" if de is None else f"{de['mean']:+.2f} ± {de['std']:.2f}, {de['worst']:.2f}"
 
 
+def _render_quality_lines(q) -> list:
+    if not q:
+        return []
+    est = ", ".join(q["estimator"])
+    if q["mode"] == "fixed":
+        return [f"Camera render: a fixed {'/'.join(map(str, q['spp']))} spp ({est}), a preview: its Monte Carlo noise "
+                "was not checked against the sensor's (render.spp: auto converges it).", ""]
+    return [f"Camera render: converged ({est}, render.spp auto): {q['converged']} of {q['frames']} frames reached render noise "
+            f"<= {q['target']:.2f} of the sensor's; {q['passes_min']}-{q['passes_max']} passes (median {q['passes_median']:g}); "
+            f"worst render/sensor noise {q['worst_dots']:.2f} in the dots, {q['worst_background']:.2f} in the background.", ""]
+
+
 def evaluation_markdown(report: dict, figs: dict) -> str:
     net = report["network"]
     lines = [f"# Evaluation: {net['name']}", "",
              f"Datasets: {', '.join(report['datasets'])}. Path {net['path_length_m']:.2f} m, features: "
              + ", ".join(f"{f['kind']} ({'/'.join(f['side'])}) at {f['s_start_m']:.2f} m" for f in net["features"]) + ".", "",
-             f"Scoring rule: {report['scoring_rule']}.", "",
+             f"Scoring rule: {report['scoring_rule']}.", ""] + _render_quality_lines(report.get("render_quality")) + [
              "| detector | system | accuracy | scored | no data | false alarms / m | diameter error mm (mean ± std, worst) | events (precision, recall) | frames/s | calibration |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for name, sec in report["detectors"].items():

@@ -3,7 +3,9 @@
 - ``frames.parquet``: one row per frame: ``frame``, ``s_m``, the pose (``x_m``, ``y_m``, ``z_m`` and
   the 4x4 ``T_world_from_robot`` row-major as 16 columns ``T00``..``T33``) and the ground truth
   (``segment``, ``segment_kind``, ``diameter_m``, ``current_feature``, ``next_feature``,
-  ``distance_to_next_m``, ``previous_feature``, ``distance_from_previous_m``).
+  ``distance_to_next_m``, ``previous_feature``, ``distance_from_previous_m``); with converged camera
+  frames (``render.spp: auto``) also ``render_passes``, ``render_converged``, ``render_noise_dots`` and
+  ``render_noise_background`` (render sigma / sensor sigma).
 - ``beams.parquet``: one row per beam per frame: ``frame``, ``beam_id``, ``phi_deg`` and, with a ToF
   ring, its table (``range_m``, ``status``, ``signal``, ``ambient``, ``sigma_m``, ``true_range_m``,
   ``hit_kind``, ``incidence_deg``); with a camera, the dot truth as ``dot_range_m``,
@@ -48,6 +50,10 @@ def _tables(run_dir: Path):
                 "distance_to_next_m": t.get("distance_to_next_m"),
                 "previous_feature": _feature(t.get("previous_feature")),
                 "distance_from_previous_m": t.get("distance_from_previous_m")}
+        conv = (meta.get("camera") or {}).get("convergence")
+        if conv:  # render.spp auto: how the frame converged (pipescan.camera.converge)
+            row |= {"render_passes": conv["passes"], "render_converged": conv["converged"],
+                    "render_noise_dots": conv["dots"]["ratio"], "render_noise_background": conv["background"]["ratio"]}
         frows.append(row)
         b = {}
         npz = fdir / f"tof_{k:05d}.npz"
@@ -77,8 +83,8 @@ def write_tables(run_dir) -> None:
 
     run_dir = Path(run_dir)
     frows, beams = _tables(run_dir)
-    cols = list(frows[0]) if frows else ["frame"]
-    ft = pa.table({c: [r[c] for r in frows] for c in cols})
+    cols = list(dict.fromkeys(c for r in frows for c in r)) if frows else ["frame"]
+    ft = pa.table({c: [r.get(c) for r in frows] for c in cols})
     with atomic_path(run_dir / FRAMES_TABLE, suffix=".parquet") as tmp:
         pq.write_table(ft, tmp)
     if beams:

@@ -53,6 +53,9 @@ def test_evaluate_two_detectors_and_compare(datasets, tmp_path):
         assert k in br
     for fn in ("report.md", "timeline.png", "confusion_beam-residual.png"):
         assert (rep_a / fn).is_file()
+    # the report says how the camera frames were made: a fixed spp is a preview, its noise unchecked
+    assert r["render_quality"] == {"mode": "fixed", "frames": 10, "spp": [1], "estimator": ["ptracer"]}
+    assert "a preview: its Monte Carlo noise was not checked" in (rep_a / "report.md").read_text()
     rb = json.loads((rep_b / "report.json").read_text())
     assert rb["detectors"]["ring"]["calibration"]["on"] == "frames 0:3"
     assert rb["detectors"]["ring"]["calibration"]["frames"] == 3

@@ -108,6 +108,15 @@ def test_default_run_is_3x_below_the_sensor(material, tmp_path):
         meta = json.loads((out / "frames" / "frame_00000.json").read_text())["camera"]
         assert meta["estimator"] == "split" and meta["spp"] == meta["convergence"]["passes"] >= 2
         conv.append(meta["convergence"])
+        from pipescan.tables import read_table
+
+        tab = read_table(out, "frames")  # and the dataset's table says the same
+        assert tab["render_passes"][0] == meta["convergence"]["passes"] and bool(tab["render_converged"][0])
+        assert tab["render_noise_background"][0] == pytest.approx(meta["convergence"]["background"]["ratio"])
+        from pipescan.evaluate import DatasetView, render_quality
+
+        q = render_quality([DatasetView(out)])  # and so does an evaluation report
+        assert q["mode"] == "converged" and q["frames"] == q["converged"] == 1 and q["passes_max"] == meta["spp"]
         rad.append(read_radiance(out / "frames" / "cam_00000.exr")[..., 0].astype(np.float64))
     for c in conv:
         assert c["converged"] and c["dots"]["ratio"] <= 1 / 3 and c["background"]["ratio"] <= 1 / 3, c

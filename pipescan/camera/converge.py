@@ -96,14 +96,14 @@ def noise_ratios(mean_r, var_dn, renderer, sensor, regions: dict) -> dict:
 
 
 def render_converged(renderer, sensor, seed: int, exposure_of=None, target: float = DEFAULT_NOISE_TARGET,
-                     max_passes: int = DEFAULT_MAX_PASSES, pose=None, T_robot_from_camera=None) -> dict:
+                     max_passes: int = DEFAULT_MAX_PASSES, pose=None, T_robot_from_camera=None, on_pass=None) -> dict:
     """Render passes of one frame until its render noise is ``target`` of ``sensor``'s or less.
 
     ``exposure_of(mean_radiance) -> seconds`` gives the exposure the sensor will use (a run's auto
     exposure meters its first frame); None: ``sensor.exposure_s``. Returns :meth:`render`'s dict
     (the mean of the passes) with ``meta["spp"]`` = passes x the renderer's spp and
     ``meta["convergence"]`` = ``{passes, converged, target, max_passes, dots, background, exposure_s,
-    seconds}``.
+    seconds}``. ``on_pass(n, ratios)`` is called after each pass from the second (progress).
     """
     import dataclasses
 
@@ -134,6 +134,8 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
         ratios = noise_ratios(mean_r, stack.var(axis=0, ddof=1) / n, renderer, sens, regions)
         log.debug("pass %d: render/sensor sigma dots %.3f background %.3f", n, ratios["dots"]["ratio"],
                   ratios["background"]["ratio"])
+        if on_pass is not None:
+            on_pass(n, ratios)
         if ratios["dots"]["ratio"] <= target and ratios["background"]["ratio"] <= target:
             break
     converged = ratios["dots"]["ratio"] <= target and ratios["background"]["ratio"] <= target
