@@ -762,7 +762,11 @@ def with_exposure(setup: RunSetup, exposure_s: float) -> RunSetup:
 
 def _radiance_in(setup: RunSetup, rad):
     """The frame's radiance as the sensor model takes it: (H, W, 3) for a colour sensor, else (H, W)."""
-    return rad if setup.sensor.bayer or len(setup.sensor.qe) == 3 else rad[..., 0]
+    if setup.sensor.bayer or len(setup.sensor.qe) == 3:
+        if rad.shape[-1] == 1:  # a spectral run's laser band: all in R, where an RGB render puts the laser
+            rad = np.concatenate([rad, np.zeros_like(rad), np.zeros_like(rad)], axis=-1)
+        return rad
+    return rad[..., 0]
 
 
 def auto_exposure_for(setup: RunSetup, rad) -> dict:

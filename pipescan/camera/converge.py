@@ -95,6 +95,12 @@ def noise_ratios(mean_r, var_dn, renderer, sensor, regions: dict) -> dict:
     return out
 
 
+def _red(a) -> np.ndarray:
+    """The laser band of a frame: R of (H, W, C), or a spectral run's (H, W) band radiance."""
+    a = np.asarray(a, np.float64)
+    return a if a.ndim == 2 else a[..., 0]
+
+
 def render_converged(renderer, sensor, seed: int, exposure_of=None, target: float = DEFAULT_NOISE_TARGET,
                      max_passes: int = DEFAULT_MAX_PASSES, pose=None, T_robot_from_camera=None, on_pass=None) -> dict:
     """Render passes of one frame until its render noise is ``target`` of ``sensor``'s or less.
@@ -113,7 +119,7 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
     keys = [k for k in ("radiance", "laser_band_radiance") if k in first]
     sums = {k: np.asarray(first[k], np.float64).copy() for k in keys}
     chan = "laser_band_radiance" if "laser_band_radiance" in first else "radiance"
-    reds = [np.asarray(first[chan], np.float64)[..., 0]]  # the red sites' channel, as the criterion sees it
+    reds = [_red(first[chan])]  # the red sites' channel, as the criterion sees it
     regions = dot_regions(renderer, reds[0].shape)
     lam, f = renderer.laser.wavelength_nm * 1e-9, renderer.camera.f_number
     from .render import dn_per_radiance
@@ -123,9 +129,9 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
         img = renderer.render(None, seed=pass_seed(seed, n))  # the pose is the first pass's
         for k in keys:
             sums[k] += img[k]
-        reds.append(np.asarray(img[chan], np.float64)[..., 0])
+        reds.append(_red(img[chan]))
         n += 1
-        mean_r = sums[chan][..., 0] / n
+        mean_r = _red(sums[chan]) / n
         t = sensor.exposure_s if exposure_of is None else float(exposure_of(sums[chan] / n))
         sens = dataclasses.replace(sensor, exposure_s=t)
         g = dn_per_radiance(sens, f, lam)
@@ -141,7 +147,7 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
     converged = ratios["dots"]["ratio"] <= target and ratios["background"]["ratio"] <= target
     if not converged:
         log.warning("render not converged after %d passes: render/sensor sigma dots %.3f, background %.3f "
-                    "(render.noise_target %.3f; raise render.max_passes or use render.estimator: split)",
+                    "(render.noise_target %.3f; raise render.max_passes or the target)",
                     n, ratios["dots"]["ratio"], ratios["background"]["ratio"], target)
     out = dict(first)
     for k in keys:
