@@ -515,6 +515,39 @@ CATALOGUE: list[Bug] = [
         "        return dr.select(inside, 1.0 / (4.0 * tx * ty) + 0.0 * c, 0.0)\n",
         ("tests/test_light_paths.py::test_camera_density_is_the_films",),
     ),
+    Bug(
+        "converge-variance-of-one-pass",
+        "converged renders: the noise of the mean taken as one pass's (the sample variance not divided by n)",
+        "pipescan/camera/converge.py",
+        "        ratios = noise_ratios(mean_r, stack.var(axis=0, ddof=1) / n, renderer, sens, regions)\n",
+        "        ratios = noise_ratios(mean_r, stack.var(axis=0, ddof=1), renderer, sens, regions)\n",
+        ("tests/test_converge.py::test_the_mean_of_the_passes_and_its_noise_estimate",),
+    ),
+    Bug(
+        "converge-biased-variance",
+        "converged renders: the biased sample variance (ddof 0: two passes look half as noisy)",
+        "pipescan/camera/converge.py",
+        "        ratios = noise_ratios(mean_r, stack.var(axis=0, ddof=1) / n, renderer, sens, regions)\n",
+        "        ratios = noise_ratios(mean_r, stack.var(axis=0, ddof=0) / n, renderer, sens, regions)\n",
+        ("tests/test_converge.py::test_the_mean_of_the_passes_and_its_noise_estimate",),
+    ),
+    Bug(
+        "converge-dots-only",
+        "converged renders: the stop looks at the dots alone (the background, slower on polished steel, is left noisy)",
+        "pipescan/camera/converge.py",
+        "        if ratios[\"dots\"][\"ratio\"] <= target and ratios[\"background\"][\"ratio\"] <= target:\n            break\n",
+        "        if ratios[\"dots\"][\"ratio\"] <= target:\n            break\n",
+        ("tests/test_render_noise.py::test_default_run_is_3x_below_the_sensor",),
+    ),
+    Bug(
+        "converge-same-seed",
+        "converged renders: every pass with the frame's own seed (identical passes: zero variance, stops at two)",
+        "pipescan/camera/converge.py",
+        "    return int(seed) if i == 0 else child_int(int(seed), \"pass\", int(i))\n",
+        "    return int(seed) if i >= 0 else child_int(int(seed), \"pass\", int(i))\n",
+        ("tests/test_converge.py::test_pass_seeds_are_the_frame_seed_then_distinct",
+         "tests/test_render_noise.py::test_default_run_is_3x_below_the_sensor"),
+    ),
 ]
 
 NOT_APPLICABLE: list[NotApplicable] = [
