@@ -178,6 +178,12 @@ def active(mode: str = "rgb") -> BackendInfo:
     return _ACTIVE
 
 
+def any_active() -> BackendInfo:
+    """The active variant whatever its mode (ray casting works in any), choosing one on first use:
+    a geometry query made during a spectral run must not switch the run's variant to RGB."""
+    return _ACTIVE if _ACTIVE is not None else active()
+
+
 def report() -> str:
     info = active()
     return (

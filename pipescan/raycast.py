@@ -56,9 +56,9 @@ class RayCaster:
     """
 
     def __init__(self, mesh: NetworkMesh, cracks=(), envelope=None):
-        from .backend import active
+        from .backend import any_active
 
-        active()
+        any_active()
         import mitsuba as mi
 
         self.mesh = mesh

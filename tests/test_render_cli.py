@@ -205,16 +205,17 @@ def test_tof_firing_schedule_from_the_command_line(tmp_path, capsys):
 def test_spectral_run_with_a_colour_sensor(tmp_path):
     """A spectral variant renders the laser band alone (one channel); a Bayer sensor takes it in R,
     as an RGB render carries the laser. Found 2026-12-24: the sensor refused the one-band frame
-    (exit 2, "radiance (H, W, 1)") for every spectral run with the default IMX477."""
+    (exit 2, "radiance (H, W, 1)") for every spectral run with the default IMX477; and a second frame
+    failed: the ray caster, built after the first render, switched the variant to RGB under the run."""
     import cv2
 
-    cfg = {k: v for k, v in SMALL.items() if k != "tof"} | {"backend": {"mode": "spectral"},
-                                                             "trajectory": dict(SMALL["trajectory"], max_frames=1)}
+    cfg = {k: v for k, v in SMALL.items() if k != "tof"} | {"backend": {"mode": "spectral"}}  # two frames
     r = render(tmp_path, cfg)
     assert r.returncode == 0, r.stderr
     frames = tmp_path / "out" / "frames"
     img = cv2.imread(str(frames / "cam_00000.png"), cv2.IMREAD_UNCHANGED)[..., ::-1].astype(float)  # RGB
     assert img.shape == (120, 160, 3)
     assert img[..., 0].max() > 10 * max(img[..., 1].max(), img[..., 2].max(), 1.0)  # the dots are red, nothing else lit
-    meta = json.loads((frames / "frame_00000.json").read_text())["camera"]
-    assert "spectral" in meta["variant"]
+    for k in range(2):
+        meta = json.loads((frames / f"frame_{k:05d}.json").read_text())["camera"]
+        assert "spectral" in meta["variant"]

@@ -132,7 +132,8 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
         reds.append(_red(img[chan]))
         n += 1
         mean_r = _red(sums[chan]) / n
-        t = sensor.exposure_s if exposure_of is None else float(exposure_of(sums[chan] / n))
+        mean = sums[chan] / n
+        t = sensor.exposure_s if exposure_of is None else float(exposure_of(mean if mean.ndim == 3 else mean[..., None]))
         sens = dataclasses.replace(sensor, exposure_s=t)
         g = dn_per_radiance(sens, f, lam)
         sat = sens.total_gain_dn_per_e * sens.full_well_e
@@ -152,12 +153,13 @@ def render_converged(renderer, sensor, seed: int, exposure_of=None, target: floa
     out = dict(first)
     for k in keys:
         out[k] = (sums[k] / n).astype(np.float32)
+    dt = time.perf_counter() - t0
     meta = dict(first["meta"])
     meta["spp"] = n * renderer.spp
     meta["convergence"] = {"passes": n, "converged": bool(converged), "target": target, "max_passes": max_passes,
                            "dots": ratios["dots"], "background": ratios["background"],
                            "exposure_s": float(sens.exposure_s), "pass_seeds": [pass_seed(seed, i) for i in range(n)],
-                           "seconds": time.perf_counter() - t0}
-    meta["timing_s"] = dict(meta["timing_s"], render=time.perf_counter() - t0)
+                           "seconds": dt}
+    meta["timing_s"] = dict(meta["timing_s"], render=dt, total=dt)
     out["meta"] = meta
     return out
