@@ -22,7 +22,7 @@ writer at a time holds the folder's lock (see docs/render.md). Sections of the c
     camera: {distance_behind_ring_m: 0.15, exposure_s: 0.033, ...}  # optics.CameraConfig; omit for none
     laser: {power_mW: 1, divergence_mrad: 1}         # pipescan.camera.lasers.LaserConfig
     led: {enabled: false}                            # pipescan.camera.lasers.LedRingConfig
-    render: {spp: auto, noise_target: 0.333, max_passes: 64}  # converged (default); {spp: 1}: a preview
+    render: {spp: auto, noise_target: 0.333, max_passes: 128}  # converged (default); {spp: 1}: a preview
     sensor: {preset: imx477}                         # preset name or file, plus field overrides
     tof: {preset: vl53l4cd}                          # omit for no ToF ring
     limits: {max_pixels: 16777216, ...}              # resource caps (LIMITS), overridable

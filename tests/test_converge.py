@@ -46,11 +46,12 @@ def test_the_mean_of_the_passes_and_its_noise_estimate(mill):
     assert c["passes"] == 2 and not c["converged"] and c["pass_seeds"] == [5, pass_seed(5, 1)]
     a = r.render(T, seed=5)["radiance"]
     b = r.render(T, seed=pass_seed(5, 1))["radiance"]
-    # to float32 rounding and the film's atomic splats (their order varies with the threads)
-    assert np.allclose(out["radiance"], (a.astype(np.float64) + b) / 2, rtol=1e-5, atol=1e-6 * float(a.max()))
+    # to the film's float32 atomic splats, whose order varies with the threads (measured up to 5e-5
+    # of a pixel with two threads; another seed differs by ~10 %)
+    assert np.allclose(out["radiance"], (a.astype(np.float64) + b) / 2, rtol=1e-3, atol=1e-5 * float(a.max()))
     single = render_noise(r, cam, T, seeds=(5, pass_seed(5, 1)))
     for region in ("dots", "background"):
-        assert c[region]["ratio"] == pytest.approx(single[region]["ratio"] / np.sqrt(2), rel=1e-6)
+        assert c[region]["ratio"] == pytest.approx(single[region]["ratio"] / np.sqrt(2), rel=1e-3)
     assert out["meta"]["spp"] == 2
 
 
@@ -74,7 +75,7 @@ def test_same_seed_same_frame(mill):
     r, cam, T = mill
     a, b = (render_converged(r, cam, 9, pose=T) for _ in range(2))
     assert a["meta"]["convergence"]["passes"] == b["meta"]["convergence"]["passes"]
-    assert np.allclose(a["radiance"], b["radiance"], rtol=1e-5, atol=1e-6 * float(a["radiance"].max()))
+    assert np.allclose(a["radiance"], b["radiance"], rtol=1e-3, atol=1e-5 * float(a["radiance"].max()))  # atomic splats
 
 
 def test_not_converged_is_recorded_and_warned(tmp_path, caplog):

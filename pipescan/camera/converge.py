@@ -41,7 +41,7 @@ from ..rng import child_int
 log = logging.getLogger(__name__)
 
 DEFAULT_NOISE_TARGET = 1 / 3  # render sigma / sensor sigma (issue 14: render noise 3x below the sensor's)
-DEFAULT_MAX_PASSES = 64  # polished steel at 640x480 takes about 28 (docs/camera.md)
+DEFAULT_MAX_PASSES = 128  # polished steel: 36-38 passes at 640x480, 54 at 320x240 (docs/camera.md); a bound on the cost, with margin
 MIN_PASSES = 2  # a variance needs two
 
 
